@@ -1,0 +1,1 @@
+"""Benchmarks: in-process episodes, baselines and component figures (ARCHITECTURE.md §7)."""

@@ -1,0 +1,28 @@
+"""``coexplore bench NAME [--quick] [--json FILE]``: each benchmark is ``bench/<NAME>.py``
+with ``main(argv) -> int``."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+BENCHMARKS: dict[str, str] = {
+    "ltlf": "LTLf compiler against LTLf2DFA and MONA (issue: missions)",
+    "geometry": "occupancy grid, frontiers, geodesic distances (issue: mapping)",
+    "bus": "ping-pong latency of the Bus against raw zenoh; lockstep overhead",
+}
+
+
+def main(argv: list[str]) -> int:
+    if not argv or argv[0] in ("-h", "--help"):
+        print("usage: coexplore bench NAME [--quick] [--json FILE]\n\nbenchmarks:")
+        for name, text in BENCHMARKS.items():
+            print(f"  {name:<10} {text}")
+        return 0 if argv else 2
+    name = argv[0]
+    if name not in BENCHMARKS:
+        print(f"coexplore bench: unknown benchmark {name!r}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(f"bench.{name}")
+    code: int = module.main(argv[1:])
+    return code

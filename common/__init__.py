@@ -1,0 +1,1 @@
+"""coexplore: the library every process shares (pure code, except ``common.bus``)."""

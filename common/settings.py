@@ -1,0 +1,77 @@
+"""The one settings object every process reads (ARCHITECTURE.md §6).
+
+Defaults are the paper's numbers. Any field can be overridden from the environment with
+the ``COEXPLORE_`` prefix and ``__`` between levels, e.g.
+``COEXPLORE_PLANNER__GAMMA_M=6`` or ``COEXPLORE_CLOCK__MODE=realtime``.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from common.grid.params import GridParams
+from common.ltlf.params import MissionParams
+from common.scene.params import PerceptionParams, VlmParams, VlmStubParams
+from common.world.params import WorldParams
+
+
+class PlannerParams(BaseModel):
+    """Waypoint values and the greedy order (paper eqs. 5-10, §V "Values", "Planning")."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    rate_hz: float = 2.0
+    v_g: float = 0.1
+    v_h: float = 0.4
+    v_max: float = 1.0
+    n_ref: float = 3.0
+    beta_total: float = 0.15
+    lambda_penalty: float = 50.0
+    gamma_m: float = 4.0
+    cluster_radius_m: float = 2.0
+
+
+class ClockParams(BaseModel):
+    """Time (ARCHITECTURE.md §4): lockstep ticks of ``dt_s`` or real time at ``rate``."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    dt_s: float = 0.1
+    realtime_rate: float = 1.0
+    max_sim_time_s: float = 600.0
+    watermark_timeout_s: float = 60.0
+
+
+class BusParams(BaseModel):
+    """How a process reaches the zenoh network (ARCHITECTURE.md §3)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    connect: tuple[str, ...] = ("tcp/127.0.0.1:7447",)
+    listen: tuple[str, ...] = ()
+    mode: Literal["peer", "client", "router"] = "client"
+    close_timeout_s: float = 5.0
+
+
+class Settings(BaseSettings):
+    """All parameters of a run, in one object."""
+
+    model_config = SettingsConfigDict(
+        env_prefix="COEXPLORE_", env_nested_delimiter="__", frozen=True, extra="forbid"
+    )
+
+    robot_id: str = "robot1"
+    seed: int = 0
+    clock: ClockParams = ClockParams()
+    bus: BusParams = BusParams()
+    world: WorldParams = WorldParams()
+    grid: GridParams = GridParams()
+    perception: PerceptionParams = PerceptionParams()
+    vlm: VlmParams = VlmParams()
+    vlm_stub: VlmStubParams = VlmStubParams()
+    mission: MissionParams = MissionParams()
+    planner: PlannerParams = PlannerParams()

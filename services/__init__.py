@@ -1,0 +1,1 @@
+"""The processes of coexplore, one package each (ARCHITECTURE.md §1)."""

@@ -1,0 +1,1 @@
+"""Launcher: ``coexplore up`` and the command-line entry point."""
