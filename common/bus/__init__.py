@@ -1,0 +1,1 @@
+"""Transport: the Bus protocol, its zenoh and in-memory implementations, the runtime."""
