@@ -44,6 +44,8 @@ class ClockParams(BaseModel):
     realtime_rate: float = 1.0
     max_sim_time_s: float = 600.0
     watermark_timeout_s: float = 60.0
+    #: Services the clock master waits for at every tick (lockstep).
+    participants: tuple[str, ...] = ("mapping", "perception", "mission", "planner")
 
 
 class BusParams(BaseModel):
@@ -54,6 +56,8 @@ class BusParams(BaseModel):
     connect: tuple[str, ...] = ("tcp/127.0.0.1:7447",)
     listen: tuple[str, ...] = ()
     mode: Literal["peer", "client", "router"] = "client"
+    shared_memory: bool = False
+    connect_timeout_s: float = 10.0
     close_timeout_s: float = 5.0
 
 

@@ -1,0 +1,483 @@
+"""Runs a :class:`common.bus.service.Service` on a Bus, in lockstep or in real time.
+
+Lockstep protocol (ARCHITECTURE.md §4; the README has the full description):
+
+* The clock master (sim_bridge) publishes, for tick t, its data and then
+  :class:`ClockTick` t, which names the last sequence number it published per topic.
+* Every other participant handles t once it holds: the ClockTick t; for each of its
+  inputs, the producer's watermark for ``t - lag`` and every message that watermark
+  announces. It then runs ``on_tick`` (every ``period_ticks``), publishes its outputs and
+  its :class:`Watermark` t, naming the last sequence number per topic it has published.
+* The master starts tick t + 1 only after every participant's watermark for t (and the
+  messages its own inputs announce) has arrived.
+
+No message's arrival is ever inferred from another's (zenoh reorders across keys):
+watermarks name sequence numbers and consumers wait for exactly those. Lost messages are
+recovered: if a tick stalls, the master publishes it again, and a participant that sees a
+tick it has already handled publishes its outputs and watermark again; consumers drop
+duplicates by sequence number. The same service therefore gives the same trajectory in
+one process (InMemoryBus) and across processes or machines (zenoh), at any speed.
+
+In real time every service runs ``on_tick`` on a wall-clock timer with whatever arrived.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import functools
+import logging
+import time
+from collections import Counter
+from collections.abc import Awaitable, Callable, Sequence
+from dataclasses import dataclass, field
+
+from common import codec, keys
+from common.bus.base import Bus, Closeable, Sample, Subscription
+from common.bus.service import Input, Service, TickContext
+from common.codec import DecodeError
+from common.msgs import ClockTick, Header, Health, HealthStatus, Message, Watermark
+from common.settings import Settings
+
+log = logging.getLogger(__name__)
+
+CLOCK_MASTER = "sim_bridge"
+
+#: Topics whose payloads may be large (DROP congestion control, keep-last inboxes).
+_LARGE_SUFFIXES = ("sensors/camera", "map/grid")
+
+
+def _is_large(key: str) -> bool:
+    return key.endswith(_LARGE_SUFFIXES)
+
+
+@dataclass
+class _InputState:
+    spec: Input
+    received: dict[int, Message] = field(default_factory=dict)
+    max_seq: int = -1
+    consumed_seq: int = -1
+
+
+@dataclass
+class RunResult:
+    """What a runtime did: ticks handled and its counters (malformed, duplicates, ...)."""
+
+    service: str
+    ticks: int
+    counters: Counter[str]
+    final: bool
+
+
+class ServiceRuntime:
+    """Drives one service: subscriptions, gating, outputs, watermarks, health."""
+
+    def __init__(
+        self,
+        service: Service,
+        bus: Bus,
+        settings: Settings,
+        *,
+        participants: Sequence[str] = (),
+        resend_after_s: float = 1.0,
+    ) -> None:
+        self.service = service
+        self.bus = bus
+        self.settings = settings
+        self.robot = settings.robot_id
+        self.is_master = service.name == CLOCK_MASTER
+        self.participants = tuple(p for p in participants if p != service.name)
+        self.resend_after_s = resend_after_s
+        self.counters: Counter[str] = Counter()
+        self._inputs = {spec.key: _InputState(spec) for spec in service.inputs}
+        self._next_seq: dict[str, int] = {}
+        self._published: dict[str, int] = {}
+        self._watermarks: dict[str, dict[int, dict[str, int]]] = {}
+        self._ticks: dict[int, ClockTick] = {}
+        self._changed = asyncio.Event()
+        self._last_outbox: list[tuple[str, bytes]] = []
+        self._last_tick_msg: bytes | None = None
+        self._handled_tick = -1
+        self._health_seq = 0
+        self._tasks: list[asyncio.Task[None]] = []
+        self._closeables: list[Closeable | Subscription] = []
+        self._stop = asyncio.Event()
+
+    # ------------------------------------------------------------------ setup
+    async def _start(self) -> None:
+        for state in self._inputs.values():
+            sub = self.bus.subscribe(state.spec.key)
+            self._closeables.append(sub)
+            self._tasks.append(asyncio.create_task(self._pump_input(sub, state)))
+        wm_sub = self.bus.subscribe(keys.all_watermarks(self.robot))
+        self._closeables.append(wm_sub)
+        self._tasks.append(asyncio.create_task(self._pump_watermarks(wm_sub)))
+        if not self.is_master:
+            clock_sub = self.bus.subscribe(keys.clock(self.robot))
+            self._closeables.append(clock_sub)
+            self._tasks.append(asyncio.create_task(self._pump_clock(clock_sub)))
+        for key, handler in self.service.queryables().items():
+            self._closeables.append(await self.bus.serve(key, handler))
+        self._closeables.append(
+            await self.bus.declare_liveliness(keys.liveliness(self.robot, self.service.name))
+        )
+
+    async def _close(self) -> None:
+        for task in self._tasks:
+            task.cancel()
+        for task in self._tasks:
+            with contextlib.suppress(asyncio.CancelledError, StopAsyncIteration):
+                await task
+        for item in reversed(self._closeables):
+            with contextlib.suppress(Exception):
+                await item.close()
+
+    # ------------------------------------------------------------ receivers
+    def _decode(
+        self, sample: Sample, types: type[Message] | tuple[type[Message], ...]
+    ) -> Message | None:
+        try:
+            return codec.decode(sample.payload, types)
+        except DecodeError as exc:
+            self.counters["malformed"] += 1
+            log.warning(
+                "%s: dropped malformed message on %s: %s",
+                self.service.name,
+                sample.key,
+                str(exc)[:200],
+            )
+            return None
+
+    async def _pump_input(self, sub: Subscription, state: _InputState) -> None:
+        async for sample in sub:
+            msg = self._decode(sample, state.spec.types)
+            header = getattr(msg, "header", None) if msg is not None else None
+            if msg is None:
+                continue
+            if not isinstance(header, Header):
+                self.counters["malformed"] += 1
+                continue
+            if header.seq <= state.consumed_seq or header.seq in state.received:
+                self.counters["duplicates"] += 1
+                continue
+            state.received[header.seq] = msg
+            state.max_seq = max(state.max_seq, header.seq)
+            keep = state.spec.keep_last
+            if keep is not None and len(state.received) > keep:
+                for seq in sorted(state.received)[: len(state.received) - keep]:
+                    del state.received[seq]
+                    self.counters["inbox_dropped"] += 1
+            self._changed.set()
+
+    async def _pump_watermarks(self, sub: Subscription) -> None:
+        async for sample in sub:
+            msg = self._decode(sample, Watermark)
+            if not isinstance(msg, Watermark) or msg.service == self.service.name:
+                continue
+            per_tick = self._watermarks.setdefault(msg.service, {})
+            per_tick[msg.tick] = dict(msg.published)
+            for old in [t for t in per_tick if t < msg.tick - 4]:
+                del per_tick[old]
+            self._changed.set()
+
+    async def _pump_clock(self, sub: Subscription) -> None:
+        async for sample in sub:
+            msg = self._decode(sample, ClockTick)
+            if not isinstance(msg, ClockTick):
+                continue
+            if msg.tick <= self._handled_tick:
+                # The master re-sent a tick we already handled: our outputs were lost.
+                self.counters["resend_requests"] += 1
+                await self._resend()
+                continue
+            self._ticks[msg.tick] = msg
+            self._watermarks.setdefault(CLOCK_MASTER, {})[msg.tick] = dict(msg.published)
+            self._changed.set()
+
+    # --------------------------------------------------------------- gating
+    def _announced(self, producer: str, tick: int) -> dict[str, int] | None:
+        return self._watermarks.get(producer, {}).get(tick)
+
+    def _inputs_ready(self, tick: int) -> bool:
+        for state in self._inputs.values():
+            wanted_tick = tick - state.spec.lag
+            if wanted_tick < 0:
+                continue
+            announced = self._announced(state.spec.producer, wanted_tick)
+            if announced is None:
+                return False
+            if state.max_seq < announced.get(state.spec.key, -1):
+                return False
+        return True
+
+    def _participants_done(self, tick: int) -> bool:
+        return all(self._announced(p, tick) is not None for p in self.participants)
+
+    async def _wait_for(
+        self,
+        condition: str,
+        predicate: Callable[[], bool],
+        on_stall: Callable[[], Awaitable[None]] | None = None,
+    ) -> None:
+        """Wait until ``predicate()``; after ``resend_after_s`` of silence call ``on_stall``."""
+        delay = self.resend_after_s
+        deadline = time.monotonic() + self.settings.clock.watermark_timeout_s
+        while not predicate():
+            self._changed.clear()
+            if predicate():
+                break
+            try:
+                await asyncio.wait_for(self._changed.wait(), delay)
+            except TimeoutError:
+                if time.monotonic() > deadline:
+                    raise TimeoutError(
+                        f"{self.service.name}: gave up waiting for {condition}"
+                    ) from None
+                self.counters["stalls"] += 1
+                if on_stall is not None:
+                    await on_stall()
+                delay = min(delay * 2, 5.0)
+
+    def _master_may_start(self, tick: int) -> bool:
+        return (self._participants_done(tick - 1) and self._inputs_ready(tick)) or (
+            self._stop.is_set()
+        )
+
+    def _participant_may_start(self, tick: int) -> bool:
+        return (tick in self._ticks and self._inputs_ready(tick)) or self._stop.is_set()
+
+    def _take_inbox(self, tick: int) -> dict[str, list[Message]]:
+        inbox: dict[str, list[Message]] = {}
+        for key, state in self._inputs.items():
+            wanted_tick = tick - state.spec.lag
+            if self.settings.clock.mode != "lockstep":
+                upto = state.max_seq
+            elif wanted_tick < 0:
+                upto = state.consumed_seq
+            else:
+                announced = self._announced(state.spec.producer, wanted_tick) or {}
+                upto = announced.get(key, -1)
+            seqs = sorted(s for s in state.received if state.consumed_seq < s <= upto)
+            inbox[key] = [state.received.pop(s) for s in seqs]
+            state.consumed_seq = max(state.consumed_seq, upto)
+        return inbox
+
+    # -------------------------------------------------------------- outputs
+    async def _send(self, key: str, payload: bytes) -> None:
+        await self.bus.publish(key, payload, large=_is_large(key))
+
+    async def _flush(self, ctx: TickContext) -> None:
+        outbox: list[tuple[str, bytes]] = []
+        for key, msg in ctx.outbox:
+            payload = codec.encode(msg)
+            header = getattr(msg, "header", None)
+            if isinstance(header, Header):
+                self._published[key] = max(self._published.get(key, -1), header.seq)
+            outbox.append((key, payload))
+            await self._send(key, payload)
+        self._last_outbox = outbox
+
+    async def _resend(self) -> None:
+        for key, payload in self._last_outbox:
+            await self._send(key, payload)
+        if self._last_tick_msg is not None:
+            await self._send(
+                keys.clock(self.robot)
+                if self.is_master
+                else keys.watermark(self.robot, self.service.name),
+                self._last_tick_msg,
+            )
+
+    def _header(self, key: str, stamp_s: float, tick: int) -> Header:
+        seq = self._next_seq.get(key, 0)
+        self._next_seq[key] = seq + 1
+        return Header(robot_id=self.robot, stamp_s=stamp_s, seq=seq, tick=tick)
+
+    async def _publish_watermark(self, tick: int, stamp_s: float) -> None:
+        key = keys.watermark(self.robot, self.service.name)
+        msg = Watermark(
+            header=self._header(key, stamp_s, tick),
+            service=self.service.name,
+            tick=tick,
+            published=dict(self._published),
+        )
+        self._last_tick_msg = codec.encode(msg)
+        await self._send(key, self._last_tick_msg)
+
+    async def _publish_health(
+        self, stamp_s: float, tick: int, status: HealthStatus | None = None
+    ) -> None:
+        key = keys.health(self.robot, self.service.name)
+        own_status, detail = self.service.health_detail()
+        msg = Health(
+            header=self._header(key, stamp_s, tick),
+            service=self.service.name,
+            status=status or own_status,
+            detail=detail,
+            counters=dict(self.counters),
+        )
+        await self._send(key, codec.encode(msg))
+
+    async def _run_tick(self, tick: int, stamp_s: float, dt_s: float) -> TickContext:
+        ctx = TickContext(
+            robot_id=self.robot,
+            tick=tick,
+            stamp_s=stamp_s,
+            dt_s=dt_s,
+            inbox=self._take_inbox(tick),
+            counters=self.counters,
+            _next_seq=self._next_seq,
+        )
+        period = max(1, self.service.period_ticks)
+        if tick % period == 0:
+            try:
+                await self.service.on_tick(ctx)
+            except Exception:
+                # A bug in one tick degrades the service; it does not stop the episode.
+                self.counters["tick_errors"] += 1
+                log.exception("%s: on_tick failed at tick %d", self.service.name, tick)
+        await self._flush(ctx)
+        return ctx
+
+    # ----------------------------------------------------------------- modes
+    async def run(self) -> RunResult:
+        """Run until the clock's final tick (or :meth:`stop`); always closes cleanly."""
+        await self._start()
+        try:
+            if self.settings.clock.mode == "realtime":
+                return await self._run_realtime()
+            if self.is_master:
+                return await self._run_master()
+            return await self._run_participant()
+        finally:
+            with contextlib.suppress(Exception):
+                await self._publish_health(time.time(), self._handled_tick, "stopped")
+            await self._close()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._changed.set()
+
+    async def _wait_participants_alive(self) -> None:
+        watch = await self.bus.watch_liveliness(keys.all_liveliness(self.robot))
+        alive: set[str] = set()
+        wanted = set(self.participants)
+        prefix = keys.liveliness(self.robot, "")
+        try:
+            async with asyncio.timeout(self.settings.clock.watermark_timeout_s):
+                while not wanted <= alive:
+                    event = await watch.__anext__()
+                    name = event.key[len(prefix) :]
+                    if event.alive:
+                        alive.add(name)
+                    else:
+                        alive.discard(name)
+        except TimeoutError:
+            raise TimeoutError(
+                f"sim_bridge: participants never came up: {sorted(wanted - alive)}"
+            ) from None
+        finally:
+            await watch.close()
+
+    async def _run_master(self) -> RunResult:
+        dt_s = self.settings.clock.dt_s
+        await self._wait_participants_alive()
+        tick = 0
+        final = False
+        while True:
+            stamp_s = round(tick * dt_s, 9)
+            if tick > 0:
+                previous = tick - 1
+                await self._wait_for(
+                    f"watermarks of tick {previous}",
+                    functools.partial(self._master_may_start, previous + 1),
+                    self._resend,
+                )
+            if self._stop.is_set():
+                final = True
+            ctx = await self._run_tick(tick, stamp_s, dt_s)
+            final = final or ctx.final
+            key = keys.clock(self.robot)
+            msg = ClockTick(
+                header=self._header(key, stamp_s, tick),
+                tick=tick,
+                dt_s=dt_s,
+                published=dict(self._published),
+                final=final,
+            )
+            self._last_tick_msg = codec.encode(msg)
+            await self._send(key, self._last_tick_msg)
+            self._handled_tick = tick
+            if tick % 10 == 0:
+                await self._publish_health(stamp_s, tick)
+            if final:
+                # Let every participant handle the final tick before the master leaves.
+                last = tick
+                await self._wait_for(
+                    "final watermarks",
+                    functools.partial(self._participants_done, last),
+                    self._resend,
+                )
+                return RunResult(self.service.name, tick + 1, self.counters, True)
+            tick += 1
+
+    async def _run_participant(self) -> RunResult:
+        tick = 0
+        ticks = 0
+        while True:
+            current = tick
+            await self._wait_for(
+                f"tick {current}",
+                functools.partial(self._participant_may_start, current),
+            )
+            if self._stop.is_set():
+                return RunResult(self.service.name, ticks, self.counters, False)
+            clock = self._ticks.pop(tick)
+            ctx = await self._run_tick(tick, clock.header.stamp_s, clock.dt_s)
+            ticks += 1
+            self._handled_tick = tick
+            await self._publish_watermark(tick, clock.header.stamp_s)
+            if tick % 10 == 0:
+                await self._publish_health(clock.header.stamp_s, tick)
+            if clock.final or ctx.final:
+                return RunResult(self.service.name, ticks, self.counters, True)
+            tick += 1
+
+    async def _run_realtime(self) -> RunResult:
+        clock = self.settings.clock
+        period_s = max(1, self.service.period_ticks) * clock.dt_s / clock.realtime_rate
+        start = time.monotonic()
+        last = start
+        tick = 0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            dt_s = (now - last) * clock.realtime_rate
+            last = now
+            stamp_s = (now - start) * clock.realtime_rate
+            # In real time ``tick`` counts this service's own cycles.
+            ctx = await self._run_tick(
+                tick * max(1, self.service.period_ticks), stamp_s, dt_s if tick else 0.0
+            )
+            if self.is_master:
+                key = keys.clock(self.robot)
+                msg = ClockTick(
+                    header=self._header(key, stamp_s, tick),
+                    tick=tick,
+                    dt_s=clock.dt_s,
+                    published=dict(self._published),
+                    final=ctx.final,
+                )
+                await self._send(key, codec.encode(msg))
+                if ctx.final:
+                    return RunResult(self.service.name, tick + 1, self.counters, True)
+            elif any(t.final for t in self._ticks.values()):
+                return RunResult(self.service.name, tick + 1, self.counters, True)
+            self._ticks.clear()
+            if tick % max(1, round(1.0 / period_s)) == 0:
+                await self._publish_health(stamp_s, tick)
+            tick += 1
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(
+                    self._stop.wait(), max(0.0, period_s - (time.monotonic() - now))
+                )
+        return RunResult(self.service.name, tick, self.counters, False)
