@@ -319,17 +319,19 @@ class ServiceRuntime:
         await self._send(key, codec.encode(msg))
 
     async def _run_tick(self, tick: int, stamp_s: float, dt_s: float) -> TickContext:
+        period = max(1, self.service.period_ticks)
+        due = tick % period == 0
+        # Inputs accumulate until the service runs: a 2 Hz planner sees every grid delta.
         ctx = TickContext(
             robot_id=self.robot,
             tick=tick,
             stamp_s=stamp_s,
             dt_s=dt_s,
-            inbox=self._take_inbox(tick),
+            inbox=self._take_inbox(tick) if due else {},
             counters=self.counters,
             _next_seq=self._next_seq,
         )
-        period = max(1, self.service.period_ticks)
-        if tick % period == 0:
+        if due:
             try:
                 await self.service.on_tick(ctx)
             except Exception:

@@ -1,0 +1,102 @@
+"""Run one service in this process: ``python -m services.<name>`` or
+``coexplore service NAME [ARGS]``.
+
+A service package's ``node`` module provides ``add_arguments(parser)`` and either
+``build(settings, args) -> Service`` (a lockstep participant, run by
+:class:`common.bus.runtime.ServiceRuntime` over zenoh) or
+``async serve(settings, args, stop: asyncio.Event) -> int`` (a server such as the VLM stub
+or the zenoh router). SIGINT and SIGTERM stop the service cleanly: the runtime finishes,
+every zenoh entity and the session are closed, the process exits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import importlib
+import logging
+import signal
+import sys
+from types import ModuleType
+
+from common.bus.runtime import ServiceRuntime
+from common.bus.zenoh_bus import open_bus
+from common.settings import Settings
+
+log = logging.getLogger("coexplore.service")
+
+SERVICE_NAMES = ("router", "sim_bridge", "mapping", "perception", "vlm_stub", "mission", "planner")
+
+
+def configure_logging(name: str) -> None:
+    logging.basicConfig(
+        level=logging.INFO,
+        format=f"%(asctime)s {name} %(levelname)s %(name)s: %(message)s",
+        datefmt="%H:%M:%S",
+        stream=sys.stderr,
+    )
+
+
+def _install_signal_handlers(stop: asyncio.Event, on_stop: list[object]) -> None:
+    loop = asyncio.get_running_loop()
+
+    def handle() -> None:
+        stop.set()
+        for callback in on_stop:
+            if callable(callback):
+                callback()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        loop.add_signal_handler(sig, handle)
+
+
+async def run_module(module: ModuleType, settings: Settings, args: argparse.Namespace) -> int:
+    stop = asyncio.Event()
+    on_stop: list[object] = []
+    _install_signal_handlers(stop, on_stop)
+    if hasattr(module, "serve"):
+        code: int = await module.serve(settings, args, stop)
+        return code
+    service = module.build(settings, args)
+    bus = await open_bus(settings.bus)
+    try:
+        runtime = ServiceRuntime(service, bus, settings, participants=settings.clock.participants)
+        on_stop.append(runtime.stop)
+        result = await runtime.run()
+        log.info("%s finished after %d ticks; counters %s", service.name, result.ticks,
+                 dict(result.counters))
+        return 0
+    finally:
+        await bus.close()
+
+
+def run(name: str, argv: list[str]) -> int:
+    """Parse ``argv`` for service ``name`` and run it until done or signalled."""
+    if name not in SERVICE_NAMES:
+        print(f"unknown service {name!r}; one of {', '.join(SERVICE_NAMES)}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(f"services.{name}.node")
+    parser = argparse.ArgumentParser(
+        prog=f"python -m services.{name}",
+        description=(module.__doc__ or "").strip().splitlines()[0] if module.__doc__ else None,
+        epilog="Settings come from COEXPLORE_* environment variables (see common/settings.py).",
+    )
+    module.add_arguments(parser)
+    args = parser.parse_args(argv)
+    configure_logging(name)
+    settings = Settings()
+    try:
+        return asyncio.run(run_module(module, settings, args))
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:
+        log.exception("%s failed: %s", name, exc)
+        return 1
+
+
+def main(argv: list[str]) -> int:
+    """``coexplore service NAME [ARGS]``."""
+    if not argv or argv[0] in ("-h", "--help"):
+        print(f"usage: coexplore service NAME [ARGS]\n\nservices: {', '.join(SERVICE_NAMES)}")
+        return 0 if argv else 2
+    return run(argv[0], argv[1:])

@@ -1,0 +1,7 @@
+"""``python -m services.perception``: run the perception service."""
+
+import sys
+
+from services.launcher.service import run
+
+sys.exit(run("perception", sys.argv[1:]))

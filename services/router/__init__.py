@@ -1,0 +1,1 @@
+"""A zenoh router as a Python process (PyPI has no zenohd)."""
