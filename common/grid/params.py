@@ -6,20 +6,49 @@ from pydantic import BaseModel, ConfigDict
 
 
 class GridParams(BaseModel):
-    """Occupancy grid at 0.05 m with log-odds updates; frontier and geodesic settings."""
+    """Occupancy grid at 0.05 m with log-odds updates; frontier and geodesic settings.
+
+    Log-odds values are dimensionless (natural log of p/(1-p)); 0 is "never observed".
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    #: Cell size [m] (paper §V "Mapping": 0.05 m).
     resolution_m: float = 0.05
+    #: Log-odds added to the cell where a beam ends (a hit), once per scan.
     log_odds_hit: float = 0.85
+    #: Log-odds added to every cell a beam passes through, once per scan.
     log_odds_miss: float = -0.4
+    #: Clamping bounds of the log-odds, so a cell can change its mind.
     log_odds_min: float = -2.0
     log_odds_max: float = 3.5
+    #: A cell is occupied at log-odds >= this (p >= 0.65): one hit suffices.
     occupied_threshold: float = 0.6
-    free_threshold: float = -0.6
+    #: A cell is free at log-odds <= this (p <= 0.41): one pass-through beam suffices.
+    free_threshold: float = -0.35
+    #: Distance between samples along a beam, in cells (1.0: one sample per cell size).
+    ray_step_cells: float = 1.0
+    #: Beams shorter than this [m] are ignored (self-hits, invalid returns).
+    range_min_m: float = 0.05
+    #: When the grid grows, it grows by at least this much [m] beyond what is needed.
+    grow_margin_m: float = 2.0
+    #: Robot radius [m] for obstacle inflation (navigable space, paper §IV-A).
     robot_radius_m: float = 0.18
+    #: Frontier clusters with fewer free cells are dropped (noise).
     frontier_min_cells: int = 8
+    #: Frontier clusters longer than this [m] are split into pieces of about this length.
     frontier_split_m: float = 2.0
+    #: A frontier waypoint is snapped to a reachable free cell within this radius [m].
+    frontier_snap_m: float = 1.0
+    #: Cell size [m] of the coarse grid on which geodesic distances are computed.
     geodesic_resolution_m: float = 0.1
+    #: Paths are simplified so no point lies farther than this [m] from the fine path.
+    path_simplify_m: float = 0.05
+    #: The mapping service publishes a full snapshot every this many seconds [s].
     snapshot_period_s: float = 2.0
+    #: Side of a square delta tile [cells]; the grid grows in whole tiles.
     tile_cells: int = 32
+    #: Directory where the mapping service persists its map to survive a restart
+    #: (a snapshot at every snapshot period plus a journal of the scans since); ``None``
+    #: disables persistence.
+    state_dir: str | None = None
