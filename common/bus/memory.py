@@ -131,6 +131,8 @@ class InMemoryBus:
                     return await asyncio.wait_for(handler(bytes(payload)), timeout_s)
                 except TimeoutError as exc:
                     raise BusError(f"no reply on {key} within {timeout_s} s") from exc
+                except Exception as exc:  # as over zenoh: the requester gets an error reply
+                    raise BusError(f"query on {key} failed: {exc}") from exc
         raise BusError(f"nobody serves {key}")
 
     async def declare_liveliness(self, key: str) -> _Handle:

@@ -34,7 +34,9 @@ class ToyMaster:
         self.x += 0.5 * (self.goal - self.x)
         self.trace.append(self.x)
         key = keys.pose(self.robot)
-        ctx.publish(key, PoseStamped(header=ctx.header(key), pose=Pose2D(x_m=self.x, y_m=0, yaw_rad=0)))
+        ctx.publish(
+            key, PoseStamped(header=ctx.header(key), pose=Pose2D(x_m=self.x, y_m=0, yaw_rad=0))
+        )
         ctx.final = ctx.tick + 1 >= self.ticks
 
 

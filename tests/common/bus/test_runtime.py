@@ -1,0 +1,142 @@
+"""The lockstep runtime: same trajectory over both transports, at any speed; malformed
+input counted and dropped; lost messages recovered by resending."""
+
+from __future__ import annotations
+
+import asyncio
+import importlib.util
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from common import keys
+from common.bus.memory import InMemoryBus, InMemoryNetwork
+from common.bus.runtime import ServiceRuntime
+from common.settings import BusParams, ClockParams, Settings
+
+_spec = importlib.util.spec_from_file_location(
+    "toy_services", Path(__file__).with_name("toy_services.py")
+)
+assert _spec and _spec.loader
+toy = importlib.util.module_from_spec(_spec)
+sys.modules["toy_services"] = toy
+_spec.loader.exec_module(toy)
+
+SETTINGS = Settings(clock=ClockParams(watermark_timeout_s=20.0))
+ROBOT = SETTINGS.robot_id
+
+
+async def _episode(buses: list[Any], ticks: int = 30, delay_s: float = 0.0) -> list[float]:
+    master = toy.ToyMaster(ROBOT, ticks)
+    doubler = toy.ToyDoubler(ROBOT)
+    controller = toy.ToyController(ROBOT)
+    if delay_s:
+        inner = doubler.on_tick
+
+        async def slow(ctx: Any) -> None:
+            await asyncio.sleep(delay_s * (ctx.tick % 3))  # uneven service speed
+            await inner(ctx)
+
+        doubler.on_tick = slow  # type: ignore[method-assign]
+    runtimes = [
+        ServiceRuntime(master, buses[0], SETTINGS, participants=("mapping", "controller")),
+        ServiceRuntime(doubler, buses[1], SETTINGS),
+        ServiceRuntime(controller, buses[2], SETTINGS),
+    ]
+    results = await asyncio.wait_for(asyncio.gather(*(r.run() for r in runtimes)), 60)
+    assert all(r.final for r in results)
+    assert doubler.seen == list(range(ticks))
+    trace: list[float] = master.trace
+    return trace
+
+
+async def test_lockstep_is_deterministic_in_memory() -> None:
+    net = InMemoryNetwork()
+    first = await _episode([net.bus(), net.bus(), net.bus()])
+    net = InMemoryNetwork()
+    second = await _episode([net.bus(), net.bus(), net.bus()], delay_s=0.002)
+    assert first == second
+    assert first[1] == 0.5  # the controller's first goal (2*0+1) reached the master at tick 1
+
+
+@pytest.mark.zenoh
+async def test_lockstep_over_zenoh_equals_in_memory(zenoh_router: str) -> None:
+    from common.bus.zenoh_bus import open_bus
+
+    net = InMemoryNetwork()
+    reference = await _episode([net.bus(), net.bus(), net.bus()])
+    params = BusParams(connect=(zenoh_router,))
+    buses = [await open_bus(params) for _ in range(3)]
+    try:
+        over_zenoh = await _episode(buses, delay_s=0.001)
+    finally:
+        for bus in buses:
+            await bus.close()
+    assert over_zenoh == reference
+
+
+async def test_malformed_input_is_counted_and_dropped() -> None:
+    net = InMemoryNetwork()
+    buses = [net.bus(), net.bus(), net.bus()]
+    vandal = net.bus()
+    doubler_rt: list[ServiceRuntime] = []
+    original_init = ServiceRuntime.__init__
+
+    def spy(self: ServiceRuntime, *args: Any, **kwargs: Any) -> None:
+        original_init(self, *args, **kwargs)
+        if self.service.name == "mapping":
+            doubler_rt.append(self)
+
+    ServiceRuntime.__init__ = spy  # type: ignore[method-assign]
+    try:
+        task = asyncio.create_task(_episode(buses, ticks=10))
+        for _ in range(20):
+            await asyncio.sleep(0)
+        await vandal.publish(keys.pose(ROBOT), b"\x93garbage")
+        await vandal.publish(keys.pose(ROBOT), b"")
+        trace = await task
+    finally:
+        ServiceRuntime.__init__ = original_init  # type: ignore[method-assign]
+    net2 = InMemoryNetwork()
+    assert trace == await _episode([net2.bus(), net2.bus(), net2.bus()], ticks=10)
+    assert doubler_rt[0].counters["malformed"] == 2
+
+
+class _LossyBus(InMemoryBus):
+    """Drops the first message published on each of the given keys."""
+
+    def __init__(self, net: InMemoryNetwork, lose: set[str]) -> None:
+        super().__init__(net)
+        self._lose = set(lose)
+
+    async def publish(self, key: str, payload: bytes, *, large: bool = False) -> None:
+        if key in self._lose:
+            self._lose.discard(key)
+            return
+        await super().publish(key, payload, large=large)
+
+
+async def test_lost_messages_are_resent_and_the_run_is_unchanged() -> None:
+    net = InMemoryNetwork()
+    reference = await _episode([net.bus(), net.bus(), net.bus()], ticks=12)
+    net = InMemoryNetwork()
+    lossy_master = _LossyBus(net, {keys.pose(ROBOT)})
+    lossy_doubler = _LossyBus(net, {keys.watermark(ROBOT, "mapping")})
+    lossy_controller = _LossyBus(net, {keys.nav_goal(ROBOT)})
+    fast = Settings(clock=ClockParams(watermark_timeout_s=20.0))
+    master = toy.ToyMaster(ROBOT, 12)
+    doubler = toy.ToyDoubler(ROBOT)
+    controller = toy.ToyController(ROBOT)
+    runtimes = [
+        ServiceRuntime(
+            master, lossy_master, fast, participants=("mapping", "controller"), resend_after_s=0.05
+        ),
+        ServiceRuntime(doubler, lossy_doubler, fast, resend_after_s=0.05),
+        ServiceRuntime(controller, lossy_controller, fast, resend_after_s=0.05),
+    ]
+    results = await asyncio.wait_for(asyncio.gather(*(r.run() for r in runtimes)), 30)
+    assert master.trace == reference
+    assert results[0].counters["stalls"] >= 1
+    assert sum(r.counters["duplicates"] for r in results) >= 1
