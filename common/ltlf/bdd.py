@@ -1,0 +1,131 @@
+"""A small reduced ordered binary decision diagram (ROBDD) package (Bryant 1986).
+
+Used by the LTLf compiler: BDDs are canonical, so two Boolean functions are equal iff
+their nodes are the same integer. Nodes ``0`` and ``1`` are the constants; a variable
+with a smaller index is tested closer to the root. A :class:`Bdd` owns its node table
+and operation caches; nothing is shared between instances.
+"""
+
+from __future__ import annotations
+
+FALSE = 0
+TRUE = 1
+_TERMINAL_VAR = 1 << 30
+
+
+class Bdd:
+    """Node table and Boolean operations."""
+
+    def __init__(self) -> None:
+        self.var: list[int] = [_TERMINAL_VAR, _TERMINAL_VAR]
+        self.lo: list[int] = [FALSE, TRUE]
+        self.hi: list[int] = [FALSE, TRUE]
+        self._unique: dict[tuple[int, int, int], int] = {}
+        self._and: dict[tuple[int, int], int] = {}
+        self._or: dict[tuple[int, int], int] = {}
+        self._not: dict[int, int] = {}
+        self._ite: dict[tuple[int, int, int], int] = {}
+
+    def __len__(self) -> int:
+        return len(self.var)
+
+    def is_terminal(self, u: int) -> bool:
+        return u <= TRUE
+
+    def mk(self, v: int, lo: int, hi: int) -> int:
+        """The node testing variable ``v`` (``lo`` if false, ``hi`` if true), reduced."""
+        if lo == hi:
+            return lo
+        key = (v, lo, hi)
+        u = self._unique.get(key)
+        if u is None:
+            u = len(self.var)
+            self.var.append(v)
+            self.lo.append(lo)
+            self.hi.append(hi)
+            self._unique[key] = u
+        return u
+
+    def variable(self, v: int) -> int:
+        return self.mk(v, FALSE, TRUE)
+
+    def neg(self, u: int) -> int:
+        if u <= TRUE:
+            return 1 - u
+        r = self._not.get(u)
+        if r is None:
+            r = self.mk(self.var[u], self.neg(self.lo[u]), self.neg(self.hi[u]))
+            self._not[u] = r
+        return r
+
+    def and_(self, u: int, w: int) -> int:
+        if u == FALSE or w == FALSE:
+            return FALSE
+        if u == TRUE:
+            return w
+        if w == TRUE or u == w:
+            return u
+        key = (u, w) if u < w else (w, u)
+        r = self._and.get(key)
+        if r is None:
+            vu, vw = self.var[u], self.var[w]
+            v = min(vu, vw)
+            u0, u1 = (self.lo[u], self.hi[u]) if vu == v else (u, u)
+            w0, w1 = (self.lo[w], self.hi[w]) if vw == v else (w, w)
+            r = self.mk(v, self.and_(u0, w0), self.and_(u1, w1))
+            self._and[key] = r
+        return r
+
+    def or_(self, u: int, w: int) -> int:
+        if u == TRUE or w == TRUE:
+            return TRUE
+        if u == FALSE:
+            return w
+        if w == FALSE or u == w:
+            return u
+        key = (u, w) if u < w else (w, u)
+        r = self._or.get(key)
+        if r is None:
+            vu, vw = self.var[u], self.var[w]
+            v = min(vu, vw)
+            u0, u1 = (self.lo[u], self.hi[u]) if vu == v else (u, u)
+            w0, w1 = (self.lo[w], self.hi[w]) if vw == v else (w, w)
+            r = self.mk(v, self.or_(u0, w0), self.or_(u1, w1))
+            self._or[key] = r
+        return r
+
+    def ite(self, f: int, g: int, h: int) -> int:
+        """if f then g else h."""
+        if f == TRUE:
+            return g
+        if f == FALSE:
+            return h
+        if g == h:
+            return g
+        if g == TRUE and h == FALSE:
+            return f
+        if g == TRUE:
+            return self.or_(f, h)
+        if h == FALSE:
+            return self.and_(f, g)
+        key = (f, g, h)
+        r = self._ite.get(key)
+        if r is None:
+            v = min(self.var[f], self.var[g], self.var[h])
+            f0, f1 = self._cofactors(f, v)
+            g0, g1 = self._cofactors(g, v)
+            h0, h1 = self._cofactors(h, v)
+            r = self.mk(v, self.ite(f0, g0, h0), self.ite(f1, g1, h1))
+            self._ite[key] = r
+        return r
+
+    def _cofactors(self, u: int, v: int) -> tuple[int, int]:
+        if self.var[u] == v:
+            return self.lo[u], self.hi[u]
+        return u, u
+
+    def evaluate(self, u: int, true_vars: set[int] | frozenset[int]) -> bool:
+        """Value of the function when exactly ``true_vars`` are true."""
+        while u > TRUE:
+            u = self.hi[u] if self.var[u] in true_vars else self.lo[u]
+        return u == TRUE
