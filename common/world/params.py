@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict
 
 
@@ -10,9 +12,13 @@ class LidarParams(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    #: field of view, centred on the heading [deg]
     fov_deg: float = 110.0
+    #: maximum range; beyond it a beam reads ``inf`` [m]
     range_max_m: float = 4.0
+    #: number of beams spread evenly over the field of view
     beams: int = 220
+    #: standard deviation of the Gaussian range noise [m]
     range_noise_std_m: float = 0.01
 
 
@@ -21,12 +27,21 @@ class CameraParams(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    #: image size [px]
     width_px: int = 320
     height_px: int = 240
+    #: horizontal field of view [deg] (square pixels: fy = fx)
     hfov_deg: float = 79.0
+    #: height of the optical centre above the floor [m]; the camera looks along the heading
     height_m: float = 0.9
+    #: depth beyond this reads ``inf`` [m]
     range_max_m: float = 6.0
+    #: time between rendered frames [s]
     period_s: float = 0.3
+    #: "image" for a (H, W) depth image, "row" for the (W,) row at the optical axis
+    depth: Literal["image", "row"] = "image"
+    #: paint the category name on large boxes (helps a real VLM; the stub ignores pixels)
+    draw_labels: bool = True
 
 
 class BaseParams(BaseModel):
@@ -34,12 +49,23 @@ class BaseParams(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    #: linear speed limit [m/s]
     v_max_mps: float = 0.6
+    #: angular speed limit [rad/s]
     w_max_radps: float = 1.5
+    #: linear acceleration limit [m/s²]
+    a_max_mps2: float = 1.0
+    #: angular acceleration limit [rad/s²]
+    alpha_max_radps2: float = 4.0
+    #: robot footprint radius (a disc) [m]
     radius_m: float = 0.18
+    #: pure-pursuit lookahead distance [m]
     lookahead_m: float = 0.4
+    #: the goal is reached within this distance of the path's last point [m]
     goal_tolerance_m: float = 0.15
+    #: standard deviation of the noise on the reported pose, per axis [m]
     pose_noise_std_m: float = 0.0
+    #: standard deviation of the noise on the reported heading [rad]
     yaw_noise_std_rad: float = 0.0
 
 
@@ -51,4 +77,7 @@ class WorldParams(BaseModel):
     lidar: LidarParams = LidarParams()
     camera: CameraParams = CameraParams()
     base: BaseParams = BaseParams()
+    #: resolution of the true occupancy grid [m]
     resolution_m: float = 0.05
+    #: house spec for ``load_house``: "two_room", "generated" or a ProcTHOR JSON path
+    house: str = "generated"

@@ -1,0 +1,28 @@
+"""Pick a house by name: ``"two_room"``, ``"generated"`` (procedural, seeded) or a path to a
+ProcTHOR house JSON (ARCHITECTURE.md §1, sim mode)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from common.world.house import House
+
+
+def load_house(spec: str, seed: int = 0) -> House:
+    """The house named by ``spec``; ``seed`` drives the procedural generator."""
+    if spec == "two_room":
+        from common.world.fixtures import two_room_house
+
+        return two_room_house()
+    if spec == "generated":
+        from common.world.generator import generate_house
+
+        generated: House = generate_house(seed)
+        return generated
+    path = Path(spec)
+    if path.suffix.lower() == ".json" or path.is_file():
+        from common.world.procthor import load_procthor
+
+        loaded: House = load_procthor(path)
+        return loaded
+    raise ValueError(f"unknown house {spec!r}: use 'two_room', 'generated' or a ProcTHOR JSON path")

@@ -1,0 +1,263 @@
+"""Differential-drive base following the planner's path (paper §V "Platform": a Kobuki
+base limited to 0.6 m/s and 1.5 rad/s).
+
+The follower is pure pursuit (Coulter, "Implementation of the Pure Pursuit Path Tracking
+Algorithm", CMU-RI-TR-92-01, 1992): steer on the arc through the path point one lookahead
+distance ahead of the robot's projection on the path. The robot turns in place when that
+point is more than 60° off its heading, slows down to stop at the last point, and then
+stays there ``dwell_s`` seconds. Velocities and accelerations are clipped to the limits.
+
+The robot is a disc of ``radius_m``. Motion is integrated in sub-steps of at most 20 ms
+(1.2 cm at full speed, a quarter of a cell), and a sub-step that would bring the disc
+closer to the true occupancy than its radius is refused: the base stops, reports a
+collision and abandons the goal until a different goal arrives. The robot therefore never
+passes through a wall.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from scipy.ndimage import distance_transform_edt
+
+from common.msgs import Pose2D
+from common.world.house import House
+from common.world.params import BaseParams
+
+BaseStatus = Literal["idle", "following", "dwelling", "done", "blocked", "stopped"]
+
+_SUBSTEP_S = 0.02
+_TURN_IN_PLACE_RAD = math.pi / 3.0
+
+
+@dataclass(frozen=True, eq=False)
+class BaseGoal:
+    """A path to follow: float (N, 2) points in metres, map frame, ending at the goal;
+    then dwell ``dwell_s`` seconds there. ``stop`` halts the base. A goal with a different
+    ``goal_id``, path or dwell replaces the current one; the same goal sent again keeps the
+    follower's progress."""
+
+    path_xy_m: npt.NDArray[np.float64]
+    dwell_s: float = 0.0
+    stop: bool = False
+    goal_id: int = 0
+
+    def same_as(self, other: BaseGoal | None) -> bool:
+        return (
+            other is not None
+            and self.goal_id == other.goal_id
+            and self.stop == other.stop
+            and self.dwell_s == other.dwell_s
+            and self.path_xy_m.shape == other.path_xy_m.shape
+            and bool(np.array_equal(self.path_xy_m, other.path_xy_m))
+        )
+
+
+def wrap_angle(angle_rad: float) -> float:
+    """Angle in [-pi, pi)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def clearance_map(house: House) -> npt.NDArray[np.float64]:
+    """Per cell, the distance (m) from the cell centre to the nearest blocked cell's edge
+    (negative inside blocked cells)."""
+    res = house.resolution_m
+    free = ~house.occupancy
+    outside = np.asarray(distance_transform_edt(free), dtype=np.float64) * res - res / 2.0
+    inside = np.asarray(distance_transform_edt(~free), dtype=np.float64) * res - res / 2.0
+    return np.where(free, outside, -inside)
+
+
+@dataclass
+class _Follow:
+    goal: BaseGoal
+    progress: int = 0
+    dwell_elapsed_s: float = 0.0
+    status: BaseStatus = "following"
+
+
+@dataclass
+class DiffDriveBase:
+    """The robot base on a house: state, limits and the path follower."""
+
+    house: House
+    params: BaseParams
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    v_mps: float = 0.0
+    w_radps: float = 0.0
+    distance_m: float = 0.0
+    collisions: int = 0
+    collided_last_step: bool = False
+    _follow: _Follow | None = field(default=None, repr=False)
+    _clearance: npt.NDArray[np.float64] = field(init=False, repr=False)
+    _in_contact: bool = field(default=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._clearance = clearance_map(self.house)
+
+    @property
+    def pose(self) -> Pose2D:
+        return Pose2D(x_m=self.x_m, y_m=self.y_m, yaw_rad=self.yaw_rad)
+
+    @property
+    def status(self) -> BaseStatus:
+        return "idle" if self._follow is None else self._follow.status
+
+    @property
+    def goal(self) -> BaseGoal | None:
+        return None if self._follow is None else self._follow.goal
+
+    def clearance_at(self, x_m: float, y_m: float) -> float:
+        """Distance (m) from (x, y) to the nearest blocked cell (negative inside one)."""
+        row, col = self.house.cell_of(x_m, y_m)
+        if not self.house.in_grid(row, col):
+            return -1.0
+        return float(self._clearance[row, col])
+
+    def set_goal(self, goal: BaseGoal | None) -> None:
+        """Adopt ``goal`` unless it is the one being followed (None keeps the current)."""
+        if goal is None or goal.same_as(self.goal):
+            return
+        path = np.asarray(goal.path_xy_m, dtype=np.float64).reshape(-1, 2)
+        if goal.stop or path.shape[0] == 0:
+            self._follow = _Follow(goal=goal, status="stopped")
+        else:
+            self._follow = _Follow(goal=goal)
+
+    def step(self, dt_s: float, goal: BaseGoal | None = None) -> None:
+        """Advance ``dt_s`` seconds towards ``goal`` (None: keep the current goal)."""
+        self.set_goal(goal)
+        self.collided_last_step = False
+        n = max(1, math.ceil(dt_s / _SUBSTEP_S - 1e-9))
+        h = dt_s / n
+        for _ in range(n):
+            v_cmd, w_cmd = self._command(h)
+            self._integrate(h, v_cmd, w_cmd)
+
+    # -- control --------------------------------------------------------------------------
+    def _command(self, h_s: float) -> tuple[float, float]:
+        follow = self._follow
+        if follow is None or follow.status in ("stopped", "blocked", "done", "idle"):
+            return 0.0, 0.0
+        p = self.params
+        path = np.asarray(follow.goal.path_xy_m, dtype=np.float64).reshape(-1, 2)
+        goal_x, goal_y = float(path[-1, 0]), float(path[-1, 1])
+        dist_goal = math.hypot(goal_x - self.x_m, goal_y - self.y_m)
+        if follow.status == "dwelling":
+            follow.dwell_elapsed_s += h_s
+            if follow.dwell_elapsed_s >= follow.goal.dwell_s - 1e-9:
+                follow.status = "done"
+            return 0.0, 0.0
+        remaining = self._advance(follow, path)
+        if dist_goal <= p.goal_tolerance_m and remaining <= p.goal_tolerance_m + 1e-9:
+            follow.status = "dwelling" if follow.goal.dwell_s > 0.0 else "done"
+            return 0.0, 0.0
+        tx, ty = self._lookahead_point(follow, path)
+        dx, dy = tx - self.x_m, ty - self.y_m
+        ld = math.hypot(dx, dy)
+        if ld < 1e-9:
+            return 0.0, 0.0
+        alpha = wrap_angle(math.atan2(dy, dx) - self.yaw_rad)
+        if abs(alpha) > _TURN_IN_PLACE_RAD:
+            return 0.0, math.copysign(p.w_max_radps, alpha)
+        # Brake to stop at the goal: v <= sqrt(2 a d), and creep in the last centimetres.
+        v = min(p.v_max_mps, math.sqrt(2.0 * p.a_max_mps2 * max(remaining, 0.0)))
+        v = max(v, min(0.05, p.v_max_mps))
+        v *= max(math.cos(alpha), 0.0)
+        curvature = 2.0 * math.sin(alpha) / ld
+        w = curvature * v
+        if abs(w) > p.w_max_radps:
+            w = math.copysign(p.w_max_radps, w)
+            v = abs(w / curvature)
+        return v, w
+
+    def _advance(self, follow: _Follow, path: npt.NDArray[np.float64]) -> float:
+        """Move ``progress`` to the segment nearest the robot (never backwards, within a
+        window ahead) and return the path length remaining from the projection (m)."""
+        n = path.shape[0]
+        if n == 1:
+            return math.hypot(path[0, 0] - self.x_m, path[0, 1] - self.y_m)
+        best_i, best_d, best_s = follow.progress, math.inf, 0.0
+        window_end = min(n - 1, follow.progress + 50)
+        for i in range(follow.progress, window_end):
+            ax, ay = path[i]
+            bx, by = path[i + 1]
+            sx, sy = bx - ax, by - ay
+            seg2 = sx * sx + sy * sy
+            s = 0.0 if seg2 < 1e-18 else ((self.x_m - ax) * sx + (self.y_m - ay) * sy) / seg2
+            s = min(1.0, max(0.0, s))
+            d = math.hypot(ax + s * sx - self.x_m, ay + s * sy - self.y_m)
+            if d < best_d - 1e-9:
+                best_i, best_d, best_s = i, d, s
+        follow.progress = best_i
+        seg = path[best_i + 1] - path[best_i]
+        rest = float(np.linalg.norm(seg)) * (1.0 - best_s)
+        if best_i + 1 < n - 1:
+            tail = np.diff(path[best_i + 1 :], axis=0)
+            rest += float(np.hypot(tail[:, 0], tail[:, 1]).sum())
+        return rest
+
+    def _lookahead_point(
+        self, follow: _Follow, path: npt.NDArray[np.float64]
+    ) -> tuple[float, float]:
+        """The first path point at least ``lookahead_m`` from the robot, searching from the
+        current segment; the last point when the whole rest is closer."""
+        lookahead = self.params.lookahead_m
+        n = path.shape[0]
+        for i in range(follow.progress, n - 1):
+            ax, ay = path[i]
+            bx, by = path[i + 1]
+            # Intersect the segment with the circle of radius lookahead around the robot.
+            dx, dy = bx - ax, by - ay
+            fx, fy = ax - self.x_m, ay - self.y_m
+            a = dx * dx + dy * dy
+            if a < 1e-18:
+                continue
+            b = 2.0 * (fx * dx + fy * dy)
+            c = fx * fx + fy * fy - lookahead * lookahead
+            disc = b * b - 4.0 * a * c
+            if disc < 0.0:
+                continue
+            root = math.sqrt(disc)
+            t2 = (-b + root) / (2.0 * a)
+            if 0.0 <= t2 <= 1.0:
+                return float(ax + t2 * dx), float(ay + t2 * dy)
+        return float(path[-1, 0]), float(path[-1, 1])
+
+    # -- motion ---------------------------------------------------------------------------
+    def _integrate(self, h_s: float, v_cmd: float, w_cmd: float) -> None:
+        p = self.params
+        dv = p.a_max_mps2 * h_s
+        dw = p.alpha_max_radps2 * h_s
+        v = min(max(v_cmd, self.v_mps - dv), self.v_mps + dv)
+        w = min(max(w_cmd, self.w_radps - dw), self.w_radps + dw)
+        v = min(max(v, -p.v_max_mps), p.v_max_mps)
+        w = min(max(w, -p.w_max_radps), p.w_max_radps)
+        mid = self.yaw_rad + 0.5 * w * h_s
+        nx = self.x_m + v * h_s * math.cos(mid)
+        ny = self.y_m + v * h_s * math.sin(mid)
+        if v != 0.0:
+            now = self.clearance_at(self.x_m, self.y_m)
+            new = self.clearance_at(nx, ny)
+            if new < p.radius_m and new < now - 1e-9:
+                # Bumper: refuse the step, stop, report once per contact.
+                if not self._in_contact:
+                    self.collisions += 1
+                self._in_contact = True
+                self.collided_last_step = True
+                self.v_mps = 0.0
+                self.w_radps = 0.0
+                if self._follow is not None:
+                    self._follow.status = "blocked"
+                return
+            self._in_contact = False
+            self.distance_m += math.hypot(nx - self.x_m, ny - self.y_m)
+            self.x_m, self.y_m = nx, ny
+        self.yaw_rad = wrap_angle(self.yaw_rad + w * h_s)
+        self.v_mps, self.w_radps = v, w

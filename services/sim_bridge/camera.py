@@ -1,0 +1,481 @@
+"""First-person RGB-D rendering of the 2D world (paper §IV-B, §V "Semantic layers": the
+keyframes the VLM sees and the depth used to project its detections).
+
+A pinhole camera at ``height_m`` looks along the robot's heading. Per image column, one
+ray cast on the walls gives the wall distance; the wall is a vertical strip from the floor
+to the wall height, with floor below and ceiling above (a ray-casting renderer). Objects
+are boxes: the footprint polygon extruded from ``base_m`` to ``top_m``, coloured by
+category (the same colour for a category everywhere), drawn with a depth buffer, so walls
+and nearer objects occlude them. Floors take their colour from the room type under each
+floor pixel, walls a tint of the room they face.
+
+Depth is the z coordinate along the optical axis (m), float32, ``inf`` beyond
+``range_max_m``. The ground truth of the visible instances (pixel box, visible fraction of
+the silhouette, nearest distance) travels inside the PNG (:mod:`common.world.frame_truth`).
+"""
+
+from __future__ import annotations
+
+import colorsys
+import math
+import zlib
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import numpy.typing as npt
+from PIL import Image, ImageDraw, ImageFont
+
+from common.msgs import CameraIntrinsics
+from common.world.frame_truth import FrameTruth, VisibleInstance, encode_png
+from common.world.house import House, WorldObject
+from common.world.params import CameraParams
+from services.sim_bridge.raycast import GridRayCaster, RayHits
+
+F32Array = npt.NDArray[np.float32]
+F64Array = npt.NDArray[np.float64]
+U8Array = npt.NDArray[np.uint8]
+
+_NEAR_M = 0.05
+
+#: Floor colours by room type (RGB).
+FLOOR_RGB: dict[str, tuple[int, int, int]] = {
+    "living room": (150, 111, 72),
+    "kitchen": (196, 190, 178),
+    "bedroom": (170, 132, 96),
+    "bathroom": (176, 200, 210),
+    "hallway": (140, 120, 100),
+    "laundry": (180, 180, 170),
+    "office": (120, 110, 100),
+    "dining room": (160, 120, 80),
+}
+#: Wall tints by room type (RGB).
+WALL_RGB: dict[str, tuple[int, int, int]] = {
+    "living room": (226, 214, 190),
+    "kitchen": (232, 232, 222),
+    "bedroom": (200, 212, 228),
+    "bathroom": (214, 234, 236),
+    "hallway": (222, 222, 214),
+    "laundry": (224, 228, 214),
+    "office": (216, 224, 206),
+    "dining room": (236, 220, 200),
+}
+_DEFAULT_FLOOR = (150, 150, 150)
+_DEFAULT_WALL = (220, 220, 220)
+_CEILING = np.array([245, 245, 240], dtype=np.float32)
+_FOG = np.array([200, 200, 205], dtype=np.float32)
+
+#: Hand-picked colours for the categories the missions use most; others hash to a hue.
+_CATEGORY_RGB: dict[str, tuple[int, int, int]] = {
+    "fridge": (235, 240, 250),
+    "sofa": (60, 90, 170),
+    "bed": (180, 40, 60),
+    "dining table": (120, 70, 30),
+    "coffee table": (150, 90, 40),
+    "television": (20, 20, 25),
+    "tv stand": (90, 60, 40),
+    "toilet": (250, 250, 250),
+    "washing machine": (200, 205, 215),
+    "clothes dryer": (190, 190, 200),
+    "sink": (190, 200, 205),
+    "counter top": (110, 110, 120),
+    "arm chair": (200, 120, 40),
+    "chair": (160, 100, 50),
+    "desk": (100, 80, 60),
+    "dresser": (130, 90, 60),
+    "garbage can": (40, 120, 60),
+    "house plant": (40, 160, 50),
+    "floor lamp": (240, 220, 120),
+    "shelving unit": (170, 150, 120),
+    "side table": (140, 110, 80),
+    "bathtub": (240, 245, 250),
+    "shower curtain": (120, 200, 210),
+    "laundry hamper": (200, 180, 140),
+    "painting": (200, 60, 140),
+}
+
+
+def category_rgb(category: str) -> tuple[int, int, int]:
+    """The colour of a category, the same in every frame and every run."""
+    known = _CATEGORY_RGB.get(category)
+    if known is not None:
+        return known
+    h = zlib.crc32(category.encode("utf-8"))
+    hue = (h % 360) / 360.0
+    sat = 0.45 + ((h >> 9) % 40) / 100.0
+    val = 0.45 + ((h >> 17) % 45) / 100.0
+    r, g, b = colorsys.hsv_to_rgb(hue, sat, val)
+    return int(r * 255), int(g * 255), int(b * 255)
+
+
+def intrinsics_of(params: CameraParams) -> CameraIntrinsics:
+    """Pinhole intrinsics from the image size and horizontal field of view."""
+    fx = (params.width_px / 2.0) / math.tan(math.radians(params.hfov_deg) / 2.0)
+    return CameraIntrinsics(
+        width_px=params.width_px,
+        height_px=params.height_px,
+        fx_px=fx,
+        fy_px=fx,
+        cx_px=params.width_px / 2.0,
+        cy_px=params.height_px / 2.0,
+    )
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A rendered frame: RGB (H, W, 3) uint8, depth float32 (H, W) (m), the object index
+    per pixel (-1: none; indexes ``house.objects``), and the truth of the visible
+    instances."""
+
+    rgb: U8Array
+    depth_m: F32Array
+    object_index: npt.NDArray[np.int32]
+    truth: FrameTruth
+
+
+@lru_cache(maxsize=4)
+def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
+    return ImageFont.load_default(size=size)
+
+
+class Camera:
+    """Renders ``house`` from a pose (see the module docstring)."""
+
+    def __init__(self, house: House, params: CameraParams) -> None:
+        self.house = house
+        self.params = params
+        self.intrinsics = intrinsics_of(params)
+        blocked = house.walls | (house.room_index < 0)
+        self._caster = GridRayCaster(
+            blocked, house.origin_x_m, house.origin_y_m, house.resolution_m
+        )
+        k = self.intrinsics
+        u = np.arange(params.width_px, dtype=np.float64) + 0.5
+        self._xc = (u - k.cx_px) / k.fx_px  # right of the optical axis, per unit depth
+        self._col_angle = -np.arctan(self._xc)  # counter-clockwise from the heading
+        self._col_cos = np.cos(self._col_angle)
+        self._v = np.arange(params.height_px, dtype=np.float64) + 0.5
+        floor_types = [FLOOR_RGB.get(r.room_type, _DEFAULT_FLOOR) for r in house.rooms]
+        wall_types = [WALL_RGB.get(r.room_type, _DEFAULT_WALL) for r in house.rooms]
+        # Index len(rooms) is "outside the house" (last entry).
+        self._floor_lut = np.array([*floor_types, _DEFAULT_FLOOR], dtype=np.float32)
+        self._wall_lut = np.array([*wall_types, _DEFAULT_WALL], dtype=np.float32)
+        self._object_rgb = np.array(
+            [category_rgb(o.category) for o in house.objects] or [(0, 0, 0)], dtype=np.float32
+        )
+        self._object_xy = np.array(
+            [(o.x_m, o.y_m) for o in house.objects] or [(0.0, 0.0)], dtype=np.float64
+        )
+        self._object_radius = np.array(
+            [
+                max(math.hypot(px - o.x_m, py - o.y_m) for px, py in o.footprint)
+                for o in house.objects
+            ]
+            or [0.0]
+        )
+        self._edges = [_edges_of(o) for o in house.objects]
+        x0, x1, y0, y1 = house.extent_m
+        self._far_m = math.hypot(x1 - x0, y1 - y0)
+
+    def render(self, x_m: float, y_m: float, yaw_rad: float) -> Frame:
+        """Render the view from pose (x, y, yaw)."""
+        p = self.params
+        k = self.intrinsics
+        house = self.house
+        H, W = p.height_px, p.width_px
+        cam_h = p.height_m
+        wall_top = house.wall_height_m
+        v = self._v[:, None]
+        fy, cy = k.fy_px, k.cy_px
+        rows, cols = house.shape
+        n_rooms = len(house.rooms)
+
+        angles = yaw_rad + self._col_angle
+        hits = self._cast_walls(x_m, y_m, angles)
+        t_wall = hits.distance_m
+        z_wall = np.where(np.isfinite(t_wall), t_wall * self._col_cos, np.inf)
+        z_wall_safe = np.maximum(z_wall, _NEAR_M)
+
+        top_row = cy - fy * (wall_top - cam_h) / z_wall_safe
+        bot_row = cy + fy * cam_h / z_wall_safe
+        is_wall = (v >= top_row[None, :]) & (v < bot_row[None, :])
+        is_floor = v >= bot_row[None, :]
+
+        # Surfaces: a palette index and a brightness per pixel; colour at the end.
+        # Palette: 0 ceiling, 1.. walls by room (+ outside), then floors, then objects.
+        wall0, floor0, obj0 = 1, 2 + n_rooms, 3 + 2 * n_rooms
+        palette_idx = np.zeros((H, W), dtype=np.int32)
+        bright = np.ones((H, W), dtype=np.float32)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z_ceil = np.where(v < cy, (wall_top - cam_h) * fy / (cy - v), np.inf)
+        depth = np.broadcast_to(z_ceil, (H, W)).copy()
+
+        fr = np.clip(hits.free_row, 0, rows - 1)
+        fc = np.clip(hits.free_col, 0, cols - 1)
+        wall_room = house.room_index[fr, fc].astype(np.int32)
+        wall_room = np.where(wall_room < 0, n_rooms, wall_room)
+        wall_shade = np.where(hits.x_face, 0.82, 1.0).astype(np.float32)
+        skirting = v >= (bot_row - np.maximum(1.0, 0.08 * fy / z_wall_safe))[None, :]
+        np.copyto(palette_idx, (wall0 + wall_room)[None, :], where=is_wall)
+        np.copyto(bright, wall_shade[None, :] * np.where(skirting, 0.55, 1.0), where=is_wall)
+        np.copyto(depth, np.broadcast_to(z_wall[None, :], (H, W)), where=is_wall)
+
+        # Floor: the room under each floor pixel, with a tile pattern (lower half only).
+        r_floor = int(np.searchsorted(self._v, cy, side="right"))
+        if r_floor < H:
+            vf = self._v[r_floor:, None]
+            z_floor = cam_h * fy / (vf - cy)
+            t_floor = z_floor / self._col_cos[None, :]
+            fxw = x_m + t_floor * np.cos(angles)[None, :]
+            fyw = y_m + t_floor * np.sin(angles)[None, :]
+            res = house.resolution_m
+            fcol = np.clip(((fxw - house.origin_x_m) / res).astype(np.intp), 0, cols - 1)
+            frow = np.clip(((fyw - house.origin_y_m) / res).astype(np.intp), 0, rows - 1)
+            floor_room = house.room_index[frow, fcol].astype(np.int32)
+            floor_room = np.where(floor_room < 0, n_rooms, floor_room)
+            tiles = ((np.floor(fxw * 2.0) + np.floor(fyw * 2.0)) % 2.0) * 0.06 + 0.94
+            sel = is_floor[r_floor:]
+            np.copyto(palette_idx[r_floor:], floor0 + floor_room, where=sel)
+            np.copyto(bright[r_floor:], tiles.astype(np.float32), where=sel)
+            np.copyto(depth[r_floor:], np.broadcast_to(z_floor, sel.shape), where=sel)
+
+        object_index = np.full((H, W), -1, dtype=np.int32)
+        full_px = self._draw_objects(
+            x_m, y_m, yaw_rad, angles, palette_idx, bright, depth, object_index, obj0
+        )
+
+        palette = np.concatenate(
+            [_CEILING[None, :], self._wall_lut, self._floor_lut, self._object_rgb], axis=0
+        )
+        # Distance fog, so that far things look farther.
+        fog = np.clip(np.minimum(depth, 30.0) * (1.0 / 14.0), 0.0, 0.6).astype(np.float32)
+        rgb = palette[palette_idx] * (bright * (1.0 - fog))[..., None] + _FOG * fog[..., None]
+        image = np.clip(rgb, 0, 255).astype(np.uint8)
+        depth32 = np.where(depth <= p.range_max_m, depth, np.inf).astype(np.float32)
+        truth = self._truth(x_m, y_m, object_index, depth, full_px)
+        if p.draw_labels and truth.instances:
+            image = self._labels(image, truth)
+        return Frame(rgb=image, depth_m=depth32, object_index=object_index, truth=truth)
+
+    def _cast_walls(self, x_m: float, y_m: float, angles: F64Array) -> RayHits:
+        """Walls per column: first within ``range_max_m``, then farther for the rays that
+        found nothing (long halls), so that every column shows a wall."""
+        near = self._caster.cast(x_m, y_m, angles, self.params.range_max_m)
+        missing = ~np.isfinite(near.distance_m)
+        if not missing.any():
+            return near
+        far = self._caster.cast(x_m, y_m, angles[missing], self._far_m)
+        fields = {}
+        for name in ("distance_m", "x_face", "hit_row", "hit_col", "free_row", "free_col"):
+            merged = getattr(near, name).copy()
+            merged[missing] = getattr(far, name)
+            fields[name] = merged
+        return RayHits(**fields, swept_flat=near.swept_flat)
+
+    def encode(self, frame: Frame) -> bytes:
+        """PNG bytes of ``frame`` with its ground truth embedded."""
+        return encode_png(Image.fromarray(frame.rgb, mode="RGB"), frame.truth)
+
+    def depth_row(self, frame: Frame) -> F32Array:
+        """The (W,) depth row at the optical axis (m)."""
+        row = min(self.params.height_px - 1, int(self.intrinsics.cy_px))
+        return np.ascontiguousarray(frame.depth_m[row])
+
+    # -- objects --------------------------------------------------------------------------
+    def _draw_objects(
+        self,
+        x_m: float,
+        y_m: float,
+        yaw_rad: float,
+        angles: F64Array,
+        palette_idx: npt.NDArray[np.int32],
+        bright: npt.NDArray[np.float32],
+        depth: F64Array,
+        object_index: npt.NDArray[np.int32],
+        palette_offset: int,
+    ) -> dict[int, int]:
+        """Draw the objects into the buffers in place; return the silhouette size (px,
+        occluders ignored) of each object that a column ray hits."""
+        full_px: dict[int, int] = {}
+        objs = self.house.objects
+        if not objs:
+            return full_px
+        p = self.params
+        k = self.intrinsics
+        H = p.height_px
+        cam_h = p.height_m
+        fy, cy = k.fy_px, k.cy_px
+        # Cull: within range and roughly within the horizontal field of view.
+        rel = self._object_xy - np.array([x_m, y_m])
+        dist = np.hypot(rel[:, 0], rel[:, 1])
+        bearing = np.arctan2(rel[:, 1], rel[:, 0]) - yaw_rad
+        bearing = (bearing + np.pi) % (2 * np.pi) - np.pi
+        half_fov = math.radians(p.hfov_deg) / 2.0
+        slack = np.arcsin(np.clip(self._object_radius / np.maximum(dist, 1e-6), 0.0, 1.0))
+        candidates = np.nonzero(
+            (dist - self._object_radius < p.range_max_m)
+            & ((np.abs(bearing) - slack < half_fov) | (dist <= self._object_radius))
+        )[0]
+        dir_c = np.cos(angles)
+        dir_s = np.sin(angles)
+        for i in candidates:
+            obj = objs[int(i)]
+            t_in, t_out = _ray_polygon(x_m, y_m, dir_c, dir_s, self._edges[int(i)])
+            hit = (t_out > _NEAR_M) & (t_in <= t_out)
+            hit_cols = np.nonzero(hit)[0]
+            if hit_cols.size == 0:
+                continue
+            c0, c1 = int(hit_cols[0]), int(hit_cols[-1]) + 1
+            hit_w = hit[c0:c1]
+            col_cos = self._col_cos[c0:c1]
+            t0 = np.maximum(t_in[c0:c1], _NEAR_M)
+            t1 = np.maximum(t_out[c0:c1], t0)
+            z0 = t0 * col_cos
+            z1 = t1 * col_cos
+            top_front = cy - fy * (obj.top_m - cam_h) / z0
+            top_back = cy - fy * (obj.top_m - cam_h) / z1
+            bot_front = cy - fy * (obj.base_m - cam_h) / z0
+            bot_back = cy - fy * (obj.base_m - cam_h) / z1
+            top = np.minimum(top_front, top_back)
+            bot = np.maximum(bot_front, bot_back)
+            r0 = int(np.clip(np.floor(top[hit_w].min() - 0.5), 0, H))
+            r1 = int(np.clip(np.ceil(bot[hit_w].max() + 0.5), 0, H))
+            if r1 <= r0:
+                continue
+            v = self._v[r0:r1, None]
+            inside = (v >= top[None, :]) & (v < bot[None, :]) & hit_w[None, :]
+            full_px[int(i)] = int(inside.sum())
+            # Depth: the front face, or the top/bottom plane where it shows.
+            on_top = v < top_front[None, :]
+            on_bot = v >= bot_front[None, :]
+            z_pix = np.broadcast_to(z0[None, :], inside.shape)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                if obj.top_m < cam_h:
+                    z_top_plane = fy * (cam_h - obj.top_m) / (v - cy)
+                    z_pix = np.where(on_top, np.clip(z_top_plane, z0, z1), z_pix)
+                if obj.base_m > cam_h:
+                    z_bot_plane = fy * (obj.base_m - cam_h) / (cy - v)
+                    z_pix = np.where(on_bot, np.clip(z_bot_plane, z0, z1), z_pix)
+            sub_depth = depth[r0:r1, c0:c1]
+            draw = inside & (z_pix < sub_depth)
+            if not draw.any():
+                continue
+            # Box edges darker, so that its shape reads.
+            edge = np.zeros(c1 - c0, dtype=bool)
+            edge[0] = edge[-1] = True
+            change = np.nonzero(hit_w[1:] != hit_w[:-1])[0]
+            edge[change] = True
+            edge[np.minimum(change + 1, c1 - c0 - 1)] = True
+            outline = (
+                edge[None, :]
+                | (np.abs(v - top[None, :]) < 1.0)
+                | (np.abs(v - top_front[None, :]) < 0.75)
+            )
+            shade = np.where(on_top | on_bot, 1.12, 0.95) * np.where(outline, 0.6, 1.0)
+            np.copyto(sub_depth, z_pix, where=draw)
+            np.copyto(bright[r0:r1, c0:c1], shade.astype(np.float32), where=draw)
+            palette_idx[r0:r1, c0:c1][draw] = palette_offset + int(i)
+            object_index[r0:r1, c0:c1][draw] = int(i)
+        return full_px
+
+    def _truth(
+        self,
+        x_m: float,
+        y_m: float,
+        object_index: npt.NDArray[np.int32],
+        depth: F64Array,
+        full_px: dict[int, int],
+    ) -> FrameTruth:
+        room = self.house.room_at(x_m, y_m)
+        room_type = room.room_type if room is not None else "unknown"
+        ys, xs = np.nonzero(object_index >= 0)
+        if ys.size == 0:
+            return FrameTruth(room_type=room_type, instances=())
+        ids = object_index[ys, xs]
+        # Planar range of each visible pixel's surface point.
+        ranges = depth[ys, xs] / self._col_cos[xs]
+        order = np.argsort(ids, kind="stable")
+        ids, ys, xs, ranges = ids[order], ys[order], xs[order], ranges[order]
+        unique, starts, counts = np.unique(ids, return_index=True, return_counts=True)
+        instances = []
+        for obj_i, start, count in zip(unique, starts, counts, strict=True):
+            obj = self.house.objects[int(obj_i)]
+            sel_y = ys[start : start + count]
+            sel_x = xs[start : start + count]
+            full = max(full_px.get(int(obj_i), int(count)), int(count))
+            distance = float(ranges[start : start + count].min())
+            instances.append(
+                VisibleInstance(
+                    instance_id=obj.instance_id,
+                    category=obj.category,
+                    box_px=(
+                        int(sel_x.min()),
+                        int(sel_y.min()),
+                        int(sel_x.max()) + 1,
+                        int(sel_y.max()) + 1,
+                    ),
+                    visible_fraction=round(float(count) / float(full), 4),
+                    distance_m=round(distance, 4),
+                )
+            )
+        instances.sort(key=lambda inst: inst.distance_m)
+        return FrameTruth(room_type=room_type, instances=tuple(instances))
+
+    def _labels(self, image: U8Array, truth: FrameTruth) -> U8Array:
+        """Paint each large, mostly visible box's category on it."""
+        pil = Image.fromarray(image, mode="RGB")
+        draw = ImageDraw.Draw(pil)
+        size = max(9, self.params.height_px // 24)
+        font = _font(size)
+        for inst in truth.instances:
+            x0, y0, x1, y1 = inst.box_px
+            if inst.visible_fraction < 0.4 or x1 - x0 < 3 * size or y1 - y0 < 2 * size:
+                continue
+            text = inst.category
+            left, top, right, bottom = draw.textbbox((0, 0), text, font=font)
+            tw, th = right - left, bottom - top
+            if tw > x1 - x0:
+                continue
+            tx = (x0 + x1 - tw) // 2
+            ty = (y0 + y1 - th) // 2
+            r, g, b = category_rgb(inst.category)
+            ink = (0, 0, 0) if 0.299 * r + 0.587 * g + 0.114 * b > 140 else (255, 255, 255)
+            draw.text((tx - left, ty - top), text, fill=ink, font=font)
+        return np.asarray(pil, dtype=np.uint8)
+
+
+def _edges_of(obj: WorldObject) -> F64Array:
+    """(E, 4) edges (ax, ay, bx, by) of the footprint, counter-clockwise."""
+    pts = list(obj.footprint)
+    area2 = sum(
+        pts[i][0] * pts[(i + 1) % len(pts)][1] - pts[(i + 1) % len(pts)][0] * pts[i][1]
+        for i in range(len(pts))
+    )
+    if area2 < 0:
+        pts.reverse()
+    return np.array(
+        [(*pts[i], *pts[(i + 1) % len(pts)]) for i in range(len(pts))], dtype=np.float64
+    )
+
+
+def _ray_polygon(
+    x_m: float, y_m: float, dir_c: F64Array, dir_s: F64Array, edges: F64Array
+) -> tuple[F64Array, F64Array]:
+    """Entry and exit distances of rays from (x, y) through a convex counter-clockwise
+    polygon (Cyrus-Beck); t_in > t_out where a ray misses."""
+    t_in = np.full(dir_c.shape, -np.inf)
+    t_out = np.full(dir_c.shape, np.inf)
+    for ax, ay, bx, by in edges:
+        # Outward normal of a counter-clockwise edge.
+        nx, ny = by - ay, -(bx - ax)
+        num = nx * (ax - x_m) + ny * (ay - y_m)
+        den = nx * dir_c + ny * dir_s
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = num / den
+        entering = den < -1e-12
+        exiting = den > 1e-12
+        t_in = np.where(entering, np.maximum(t_in, t), t_in)
+        t_out = np.where(exiting, np.minimum(t_out, t), t_out)
+        parallel_out = (~entering) & (~exiting) & (num < 0)
+        t_out = np.where(parallel_out, -np.inf, t_out)
+    return t_in, t_out
