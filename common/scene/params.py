@@ -2,21 +2,49 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+#: How the server's model writes box coordinates.
+#: ``"pixels"``: absolute pixels of the image as the server resized it (Qwen2.5-VL, whose
+#: processor resizes with ``smart_resize`` to multiples of 28 within min/max pixels);
+#: ``"norm1000"``: 0-1000 relative to the image (Qwen3-VL and later).
+BoxMode = Literal["pixels", "norm1000"]
+
+#: Which dialect of structured output the server understands (all take ``response_format``
+#: ``json_schema`` in recent versions; the variants add what older releases need).
+ServerKind = Literal["openai", "vllm", "llamacpp", "ollama", "sglang"]
 
 
 class PerceptionParams(BaseModel):
-    """Keyframes, detection threshold and fusion radii from paper §V."""
+    """Keyframes, detection threshold and fusion radii from paper §V "Semantic layers"."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    keyframe_translation_m: float = 0.15
-    keyframe_rotation_deg: float = 10.0
-    keyframe_min_period_s: float = 0.3
-    min_confidence: float = 0.65
-    merge_radius_m: float = 2.5
-    room_cluster_radius_m: float = 3.0
-    object_room_radius_m: float = 2.5
+    #: A frame is a keyframe after the robot moved this far since the last keyframe [m].
+    keyframe_translation_m: float = Field(default=0.15, gt=0)
+    #: ... or turned this much [deg].
+    keyframe_rotation_deg: float = Field(default=10.0, gt=0)
+    #: ... and never sooner than this after the previous keyframe [s].
+    keyframe_min_period_s: float = Field(default=0.3, ge=0)
+    #: Detections below this VLM confidence are discarded.
+    min_confidence: float = Field(default=0.65, ge=0, le=1)
+    #: A detection merges into a prototype of its category within this distance [m].
+    merge_radius_m: float = Field(default=2.5, gt=0)
+    #: Keyframes of one room type within this distance form one room [m].
+    room_cluster_radius_m: float = Field(default=3.0, gt=0)
+    #: An object belongs to the room with most keyframes within this distance [m].
+    object_room_radius_m: float = Field(default=2.5, gt=0)
+    #: Depth values outside [min, max] are not measurements (no return, self-occlusion) [m].
+    depth_min_m: float = Field(default=0.1, ge=0)
+    depth_max_m: float = Field(default=10.0, gt=0)
+    #: Fraction of the box (centred, per side) whose depth values are used: the median of
+    #: the inner part of a box is less often the wall behind a thin object.
+    depth_box_inner_fraction: float = Field(default=1.0, gt=0, le=1)
+    #: Times the related categories L_rel of a mission category are asked for before
+    #: giving up on it (each keyframe tick retries one more time).
+    related_attempts: int = Field(default=3, ge=1)
 
 
 class VlmParams(BaseModel):
@@ -24,19 +52,101 @@ class VlmParams(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    #: Base URL up to and including ``/v1``.
     url: str = "http://127.0.0.1:8901/v1"
     model: str = "qwen-vl-stub"
+    #: Sent as ``Authorization: Bearer`` when set.
     api_key: str | None = None
-    timeout_s: float = 30.0
-    retries: int = 2
-    concurrency: int = 2
+    server: ServerKind = "openai"
+    #: Box convention of the model behind the server. The paper's Qwen3.5 writes 0-1000.
+    box_mode: BoxMode = "norm1000"
+    #: Qwen2.5-VL resize arithmetic (``box_mode="pixels"``): patch 14 x merge 2.
+    resize_factor_px: int = Field(default=28, ge=1)
+    #: Processor defaults of Qwen2.5-VL: 4*28*28 and 16384*28*28 pixels.
+    min_pixels: int = Field(default=4 * 28 * 28, ge=1)
+    max_pixels: int = Field(default=16384 * 28 * 28, ge=1)
+    #: Per-request read/write timeout and connect timeout [s].
+    timeout_s: float = Field(default=30.0, gt=0)
+    connect_timeout_s: float = Field(default=5.0, gt=0)
+    #: Retries after the first attempt (timeouts, connection errors, 429, 5xx).
+    retries: int = Field(default=2, ge=0)
+    #: Backoff before retry i is ``backoff_base_s * 2**i`` [s].
+    backoff_base_s: float = Field(default=0.5, ge=0)
+    #: Bound on one frame including retries, below the lockstep watermark timeout (60 s) [s].
+    frame_deadline_s: float = Field(default=45.0, gt=0)
+    #: Requests in flight at once.
+    concurrency: int = Field(default=2, ge=1)
+    #: The breaker opens after this many consecutive failed calls ...
+    breaker_failures: int = Field(default=5, ge=1)
+    #: ... and lets one trial call through after this long [s].
+    breaker_reset_s: float = Field(default=10.0, gt=0)
+    max_tokens: int = Field(default=1024, ge=16)
+    #: Most objects asked for per frame.
+    max_objects: int = Field(default=30, ge=1)
+    #: Most related categories asked for per mission category.
+    max_related: int = Field(default=8, ge=1)
 
 
 class VlmStubParams(BaseModel):
-    """The stub server's seeded error model (services/vlm_stub)."""
+    """The stub server's seeded error model (services/vlm_stub).
+
+    Defaults approximate a mid-size open VLM on 320x240 indoor frames; each is argued in
+    ``services/vlm_stub/error_model.py``. Randomness is drawn from a generator seeded by
+    ``seed`` and the request content, so a repeated request gets the same answer.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     host: str = "127.0.0.1"
-    port: int = 8901
+    port: int = Field(default=8901, ge=0, le=65535)
     seed: int = 0
+    #: Model name reported by ``/v1/models`` (any name is accepted in requests).
+    model: str = "qwen-vl-stub"
+    box_mode: BoxMode = "norm1000"
+    resize_factor_px: int = Field(default=28, ge=1)
+    min_pixels: int = Field(default=4 * 28 * 28, ge=1)
+    max_pixels: int = Field(default=16384 * 28 * 28, ge=1)
+
+    # detection probability p = p_near * exp(-max(0, d - d_near) / d_scale) * occlusion term
+    #: Probability of reporting a fully visible instance closer than ``detect_near_m``.
+    p_detect_near: float = Field(default=0.95, ge=0, le=1)
+    detect_near_m: float = Field(default=1.5, ge=0)
+    #: e-folding distance of the detection probability beyond ``detect_near_m`` [m].
+    detect_scale_m: float = Field(default=4.0, gt=0)
+    #: Exponent on the visible fraction (1: linear in visibility).
+    occlusion_exponent: float = Field(default=1.0, ge=0)
+    #: Instances less visible than this are never reported.
+    min_visible_fraction: float = Field(default=0.1, ge=0, le=1)
+    #: Boxes narrower than this are never reported [px].
+    min_box_px: int = Field(default=4, ge=0)
+
+    # confidences: Beta-distributed, true detections high, false ones lower
+    true_conf_alpha: float = Field(default=8.0, gt=0)
+    true_conf_beta: float = Field(default=2.0, gt=0)
+    false_conf_alpha: float = Field(default=3.0, gt=0)
+    false_conf_beta: float = Field(default=3.0, gt=0)
+    #: True detections lose this much confidence per metre beyond ``detect_near_m``.
+    conf_distance_drop_per_m: float = Field(default=0.03, ge=0)
+
+    #: Mean number of hallucinated objects per frame (Poisson), drawn from the room prior.
+    false_positive_rate: float = Field(default=0.4, ge=0)
+    #: Probability that a true detection is named by a synonym ("couch" for sofa).
+    synonym_rate: float = Field(default=0.25, ge=0, le=1)
+    #: Probability that a true detection is named as a near category (armchair for sofa).
+    near_category_rate: float = Field(default=0.04, ge=0, le=1)
+    #: Box jitter: each edge moves by N(0, sigma * box size).
+    box_jitter_frac: float = Field(default=0.05, ge=0)
+    #: Probability of answering a wrong room type.
+    room_confusion_rate: float = Field(default=0.1, ge=0, le=1)
+    #: Probability of wrapping the JSON in a markdown fence when no schema is requested.
+    fence_without_schema: float = Field(default=1.0, ge=0, le=1)
+
+    #: Simulated latency: mean and standard deviation [s]; 0 in lockstep tests.
+    latency_mean_s: float = Field(default=0.0, ge=0)
+    latency_std_s: float = Field(default=0.0, ge=0)
+
+    #: Related categories returned per L_rel query.
+    related_max: int = Field(default=8, ge=1)
+    #: ProcTHOR placement annotations (object-room co-occurrence); empty: the copy shipped
+    #: in common/world/data/ when present, else the shared data folder.
+    placement_annotations_path: str = ""
