@@ -74,3 +74,54 @@ def two_room_house(resolution_m: float = 0.05) -> House:
         start=Pose2D(x_m=1.5, y_m=1.8, yaw_rad=0.0),
         resolution_m=resolution_m,
     )
+
+
+def one_room_house(
+    width_m: float = 4.0,
+    depth_m: float = 4.0,
+    objects: tuple[WorldObject, ...] = (),
+    start: Pose2D | None = None,
+    room_type: str = "living room",
+    resolution_m: float = 0.05,
+) -> House:
+    """A rectangular room [0, width] x [0, depth] with 0.1 m walls centred on its sides
+    (their inner faces at 0.05 m and width - 0.05 m); the robot starts at the centre
+    facing +x unless ``start`` says otherwise."""
+    room = Room(room_id=1, room_type=room_type, polygon=box(0.0, 0.0, width_m, depth_m))
+    corners = ((0.0, 0.0), (width_m, 0.0), (width_m, depth_m), (0.0, depth_m))
+    walls = tuple(WallSegment(corners[i], corners[(i + 1) % 4]) for i in range(4))
+    return House.build(
+        name="one_room",
+        rooms=(room,),
+        wall_segments=walls,
+        doors=(),
+        objects=objects,
+        start=start or Pose2D(x_m=width_m / 2.0, y_m=depth_m / 2.0, yaw_rad=0.0),
+        resolution_m=resolution_m,
+    )
+
+
+def box_object(
+    instance_id: str,
+    category: str,
+    x0_m: float,
+    y0_m: float,
+    x1_m: float,
+    y1_m: float,
+    height_m: float,
+    room_id: int | None = 1,
+    blocks: bool = True,
+    base_m: float = 0.0,
+) -> WorldObject:
+    """An axis-aligned box object with footprint [x0, x1] x [y0, y1]."""
+    return WorldObject(
+        instance_id=instance_id,
+        category=category,
+        x_m=(x0_m + x1_m) / 2.0,
+        y_m=(y0_m + y1_m) / 2.0,
+        footprint=box(x0_m, y0_m, x1_m, y1_m),
+        height_m=height_m,
+        blocks=blocks,
+        room_id=room_id,
+        base_m=base_m,
+    )

@@ -156,7 +156,9 @@ class DiffDriveBase:
             return 0.0, 0.0
         remaining = self._advance(follow, path)
         if dist_goal <= p.goal_tolerance_m and remaining <= p.goal_tolerance_m + 1e-9:
-            follow.status = "dwelling" if follow.goal.dwell_s > 0.0 else "done"
+            # Arrived: brake (the braking profile stops it near the last point), then dwell.
+            if abs(self.v_mps) < 1e-9 and abs(self.w_radps) < 1e-9:
+                follow.status = "dwelling" if follow.goal.dwell_s > 0.0 else "done"
             return 0.0, 0.0
         tx, ty = self._lookahead_point(follow, path)
         dx, dy = tx - self.x_m, ty - self.y_m

@@ -1,0 +1,83 @@
+"""The ground-truth house model and the two-room fixture."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from common.world.fixtures import TWO_ROOM_FRIDGE_XY_M, two_room_house
+from common.world.house import category_words, point_in_polygon, polygons_overlap_area, rectangle
+from common.world.load import load_house
+
+
+def test_two_room_house_layout() -> None:
+    house = two_room_house()
+    assert [r.room_type for r in house.rooms] == ["living room", "kitchen"]
+    assert house.floor_area_m2 == pytest.approx(40.0)
+    assert house.resolution_m == 0.05
+    assert house.is_free(house.start.x_m, house.start.y_m)
+    living = house.room_at(house.start.x_m, house.start.y_m)
+    assert living is not None and living.room_type == "living room"
+    kitchen = house.room_at(6.5, 2.0)
+    assert kitchen is not None and kitchen.room_type == "kitchen"
+    assert house.room_at(-1.0, 2.0) is None
+    # The shared wall is blocked except at the door.
+    assert not house.is_free(5.0, 2.0)
+    door = house.doors[0]
+    assert house.is_free(*door.centre)
+    assert house.door_graph() == {1: {2}, 2: {1}}
+    # Outside is blocked.
+    assert not house.is_free(-0.3, 2.0)
+    fridge = house.objects_of("fridge")
+    assert len(fridge) == 1 and fridge[0].blocks
+    assert (fridge[0].x_m, fridge[0].y_m) == TWO_ROOM_FRIDGE_XY_M
+    assert not house.is_free(*TWO_ROOM_FRIDGE_XY_M)
+    assert fridge[0].room_id == 2
+
+
+def test_grid_geometry_follows_gridinfo_convention() -> None:
+    house = two_room_house()
+    info = house.grid_info
+    assert (info.rows, info.cols) == house.occupancy.shape
+    row, col = house.cell_of(1.52, 1.81)
+    x, y = house.cell_centre(row, col)
+    assert info.origin_x_m + col * info.resolution_m <= 1.52 < info.origin_x_m + (col + 1) * 0.05
+    assert info.origin_y_m + row * info.resolution_m <= 1.81 < info.origin_y_m + (row + 1) * 0.05
+    assert abs(x - 1.52) <= 0.025 + 1e-9 and abs(y - 1.81) <= 0.025 + 1e-9
+    free = house.free_mask
+    assert free.dtype == bool and free.sum() > 0.7 * 40.0 / 0.05**2
+    assert not house.occupancy.flags.writeable
+
+
+def test_load_two_room() -> None:
+    assert load_house("two_room", 0).name == "two_room"
+    with pytest.raises(ValueError):
+        load_house("no such house", 0)
+
+
+@pytest.mark.parametrize(
+    ("object_type", "words"),
+    [
+        ("Fridge", "fridge"),
+        ("DiningTable", "dining table"),
+        ("TVStand", "tv stand"),
+        ("GarbageCan", "garbage can"),
+        ("ArmChair", "arm chair"),
+        ("CD", "cd"),
+        ("HousePlant", "house plant"),
+    ],
+)
+def test_category_words(object_type: str, words: str) -> None:
+    assert category_words(object_type) == words
+
+
+def test_polygon_helpers() -> None:
+    square = rectangle(1.0, 1.0, 2.0, 2.0)
+    assert point_in_polygon(1.0, 1.0, square)
+    assert not point_in_polygon(2.5, 1.0, square)
+    rotated = rectangle(1.0, 1.0, 2.0, 2.0, math.pi / 4)
+    assert polygons_overlap_area(square, square) == pytest.approx(4.0)
+    assert polygons_overlap_area(square, rectangle(3.0, 1.0, 2.0, 2.0)) == pytest.approx(0.0)
+    assert polygons_overlap_area(square, rectangle(2.0, 1.0, 2.0, 2.0)) == pytest.approx(2.0)
+    assert 2.0 < polygons_overlap_area(square, rotated) < 4.0

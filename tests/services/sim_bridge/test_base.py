@@ -1,0 +1,153 @@
+"""The differential-drive base and its pure-pursuit follower."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from common.world.fixtures import one_room_house, two_room_house
+from common.world.params import BaseParams
+from services.sim_bridge.base import BaseGoal, DiffDriveBase
+
+PARAMS = BaseParams()
+HOUSE = two_room_house()
+
+
+def _base(x: float, y: float, yaw: float = 0.0, house=HOUSE) -> DiffDriveBase:  # type: ignore[no-untyped-def]
+    return DiffDriveBase(house=house, params=PARAMS, x_m=x, y_m=y, yaw_rad=yaw)
+
+
+def _run(
+    base: DiffDriveBase, goal: BaseGoal, seconds: float, dt: float = 0.1
+) -> list[tuple[float, float]]:
+    speeds = []
+    for _ in range(round(seconds / dt)):
+        base.step(dt, goal)
+        speeds.append((base.v_mps, base.w_radps))
+        if base.status in ("done", "blocked"):
+            break
+    return speeds
+
+
+def test_reaches_goal_through_the_door_within_tolerance_and_limits() -> None:
+    base = _base(1.5, 1.8)
+    path = np.array([[1.5, 1.8], [3.0, 2.3], [4.5, 4.15], [5.5, 4.15], [6.2, 3.0], [6.6, 1.2]])
+    speeds = _run(base, BaseGoal(path, goal_id=1), 60.0)
+    assert base.status == "done"
+    assert math.hypot(base.x_m - 6.6, base.y_m - 1.2) <= PARAMS.goal_tolerance_m
+    v = np.array(speeds)
+    assert np.all(np.abs(v[:, 0]) <= PARAMS.v_max_mps + 1e-9)
+    assert np.all(np.abs(v[:, 1]) <= PARAMS.w_max_radps + 1e-9)
+    assert v[:, 0].max() == pytest.approx(PARAMS.v_max_mps)  # it does go at full speed
+    assert base.collisions == 0
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    assert length - 0.2 < base.distance_m < length * 1.1
+
+
+def test_straight_line_time_respects_speed_limit() -> None:
+    house = one_room_house(width_m=10.0, depth_m=3.0)
+    base = _base(1.0, 1.5, house=house)
+    goal = BaseGoal(np.array([[1.0, 1.5], [7.0, 1.5]]), goal_id=1)
+    elapsed = 0.0
+    while base.status != "done" and elapsed < 30.0:
+        base.step(0.1, goal)
+        elapsed += 0.1
+    assert base.status == "done"
+    # 6 m at 0.6 m/s is 10 s at least; acceleration and braking add a little.
+    assert 10.0 <= elapsed <= 12.5
+    assert abs(base.y_m - 1.5) < 0.02
+
+
+def test_turns_in_place_towards_a_goal_behind() -> None:
+    house = one_room_house(width_m=6.0, depth_m=6.0)
+    base = _base(3.0, 3.0, yaw=0.0, house=house)
+    goal = BaseGoal(np.array([[1.0, 3.0]]), goal_id=1)
+    base.step(0.5, goal)
+    assert math.hypot(base.x_m - 3.0, base.y_m - 3.0) < 0.01  # still turning on the spot
+    _run(base, goal, 20.0)
+    assert base.status == "done"
+    assert math.hypot(base.x_m - 1.0, base.y_m - 3.0) <= PARAMS.goal_tolerance_m
+
+
+def test_dwells_then_done() -> None:
+    house = one_room_house(width_m=6.0, depth_m=3.0)
+    base = _base(1.0, 1.5, house=house)
+    goal = BaseGoal(np.array([[1.0, 1.5], [2.0, 1.5]]), dwell_s=3.0, goal_id=1)
+    t = 0.0
+    while base.status != "dwelling":
+        base.step(0.1, goal)
+        t += 0.1
+        assert t < 10.0
+    dwell_start = t
+    x = base.x_m
+    while base.status == "dwelling":
+        base.step(0.1, goal)
+        t += 0.1
+    assert base.status == "done"
+    assert t - dwell_start == pytest.approx(3.0, abs=0.15)
+    assert abs(base.x_m - x) < 0.02
+
+
+def test_stop_halts_the_base() -> None:
+    house = one_room_house(width_m=10.0, depth_m=3.0)
+    base = _base(1.0, 1.5, house=house)
+    _run(base, BaseGoal(np.array([[1.0, 1.5], [8.0, 1.5]]), goal_id=1), 2.0)
+    assert base.v_mps > 0.3
+    stop = BaseGoal(np.zeros((0, 2)), stop=True, goal_id=2)
+    base.step(1.0, stop)
+    x = base.x_m
+    base.step(1.0, stop)
+    assert base.status == "stopped" and base.v_mps == 0.0 and base.x_m == x
+
+
+def test_same_goal_resent_keeps_progress_new_goal_replaces() -> None:
+    house = one_room_house(width_m=10.0, depth_m=3.0)
+    base = _base(1.0, 1.5, house=house)
+    path = np.array([[1.0, 1.5], [8.0, 1.5]])
+    base.step(1.0, BaseGoal(path, goal_id=1))
+    first = base.goal
+    base.step(0.1, BaseGoal(path.copy(), goal_id=1))
+    assert base.goal is first
+    base.step(0.1, BaseGoal(path, goal_id=2))
+    assert base.goal is not first
+
+
+def test_collision_with_wall_stops_and_is_reported() -> None:
+    base = _base(3.0, 1.8)
+    # Straight through the shared wall at x = 5 (no door there).
+    goal = BaseGoal(np.array([[3.0, 1.8], [7.0, 1.8]]), goal_id=1)
+    _run(base, goal, 20.0)
+    assert base.status == "blocked"
+    assert base.collisions == 1
+    assert base.x_m < 5.0 - PARAMS.radius_m + 0.05
+    assert base.clearance_at(base.x_m, base.y_m) >= PARAMS.radius_m - 0.03
+    # Resending the same goal does not push further nor count again.
+    _run(base, goal, 2.0)
+    assert base.collisions == 1
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.lists(st.tuples(st.floats(-1.0, 9.0), st.floats(-1.0, 6.0)), min_size=1, max_size=5),
+    st.floats(-math.pi, math.pi),
+)
+def test_never_passes_through_walls(points: list[tuple[float, float]], yaw: float) -> None:
+    base = _base(1.5, 1.8, yaw)
+    start_room = HOUSE.room_at(1.5, 1.8)
+    path = np.array([(1.5, 1.8), *points])
+    goal = BaseGoal(path, goal_id=1)
+    for _ in range(150):
+        base.step(0.1, goal)
+        assert base.clearance_at(base.x_m, base.y_m) >= PARAMS.radius_m - 0.03
+        assert HOUSE.is_free(base.x_m, base.y_m)
+        assert abs(base.v_mps) <= PARAMS.v_max_mps + 1e-9
+        assert abs(base.w_radps) <= PARAMS.w_max_radps + 1e-9
+        if base.status in ("done", "blocked"):
+            break
+    # Leaving the living room means going through the door (near the top of the wall).
+    if HOUSE.room_at(base.x_m, base.y_m) != start_room:
+        assert base.distance_m > 3.0
