@@ -267,12 +267,17 @@ class DfaEdge(Model):
 
 
 class DfaMsg(Message):
-    """A mission automaton A_φ = (Q, q0, Σ, δ, Q_F) (paper eq. 6), ``mission/dfa``."""
+    """A mission automaton A_φ = (Q, q0, Σ, δ, Q_F) (paper eq. 6), ``mission/dfa``.
 
-    schema_version: Literal[1] = 1
+    ``atom_specs`` gives each atom's object category and its effective dwell τ (the
+    default τ_visit filled in, 0 for atoms that only occur negated), so that consumers
+    need not read the mission file."""
+
+    schema_version: Literal[2] = 2
     header: Header
     mission_name: str
     atoms: tuple[str, ...]
+    atom_specs: dict[str, AtomSpec] = Field(default_factory=dict)
     n_states: int = Field(ge=1)
     initial: int
     accepting: tuple[int, ...]

@@ -63,8 +63,12 @@ async def run_module(module: ModuleType, settings: Settings, args: argparse.Name
         runtime = ServiceRuntime(service, bus, settings, participants=settings.clock.participants)
         on_stop.append(runtime.stop)
         result = await runtime.run()
-        log.info("%s finished after %d ticks; counters %s", service.name, result.ticks,
-                 dict(result.counters))
+        log.info(
+            "%s finished after %d ticks; counters %s",
+            service.name,
+            result.ticks,
+            dict(result.counters),
+        )
         return 0
     finally:
         await bus.close()

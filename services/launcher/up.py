@@ -1,0 +1,431 @@
+"""``coexplore up``: run ``deploy/compose.yaml`` as local processes (ARCHITECTURE.md §1, §8).
+
+Services start in dependency order, each once its dependencies are healthy (the compose
+healthchecks, evaluated in-process: zenoh liveliness for the lockstep services, HTTP for
+the VLM stub, a session for the router). Their output is prefixed with their name. The
+run ends when the simulator publishes the episode summary; then every process is asked to
+stop (SIGTERM), given a grace period, and killed if it has not. Ctrl-C and SIGTERM do the
+same at any time. Children die with the launcher even if it is killed (PR_SET_PDEATHSIG).
+The exit code is the mission outcome: 0 accepted, 1 violated / infeasible / timeout,
+3 the run broke (a service failed, no summary), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import ctypes
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from common import codec, keys
+from common.bus.base import Bus, Sample
+from common.bus.zenoh_bus import open_bus
+from common.codec import DecodeError
+from common.msgs import EpisodeSummary, Health
+from common.settings import BusParams, Settings
+from services.launcher.compose import ComposeError, ServiceSpec, load_compose
+from services.launcher.healthcheck import check
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_COMPOSE = REPO_ROOT / "deploy" / "compose.yaml"
+DEFAULT_MISSION = "missions/find_fridge.yaml"
+LOCKSTEP_SERVICES = ("sim_bridge", "mapping", "perception", "mission", "planner")
+#: Stopped last, in this order, once the lockstep services are done.
+INFRASTRUCTURE = ("vlm_stub", "router")
+EXIT_CODES = {"accepted": 0, "violated": 1, "infeasible": 1, "timeout": 1, "aborted": 3}
+GRACE_S = 10.0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="coexplore up",
+        description=(
+            "Bring up the coexplore services from deploy/compose.yaml as local processes, "
+            "run one mission episode in a simulated house, print a summary. "
+            "Exit code: 0 mission accomplished, 1 violated/infeasible/timeout, 3 the run "
+            "broke, 130 interrupted."
+        ),
+    )
+    parser.add_argument(
+        "--mission",
+        default=DEFAULT_MISSION,
+        help=f"mission file (YAML, see missions/), default {DEFAULT_MISSION}",
+    )
+    parser.add_argument(
+        "--placeholders",
+        default="",
+        help="values of a mission family's placeholders, e.g. a=fridge,b=bed",
+    )
+    parser.add_argument(
+        "--house",
+        default="two_room",
+        help="two_room, generated (seeded by --seed) or a ProcTHOR house JSON",
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the episode: house generation, sensor noise, VLM errors",
+    )
+    parser.add_argument(
+        "--clock",
+        choices=("lockstep", "realtime"),
+        default="lockstep",
+        help="lockstep: deterministic, as fast as the slowest service "
+        "(default); realtime: wall-clock time, as on a robot",
+    )
+    parser.add_argument(
+        "--rate",
+        type=float,
+        default=1.0,
+        help="real-time rate factor (--clock realtime), e.g. 2 = twice as fast",
+    )
+    parser.add_argument(
+        "--max-sim-time",
+        type=float,
+        default=600.0,
+        help="end the episode as a timeout after this many simulated seconds",
+    )
+    parser.add_argument(
+        "--only",
+        default="",
+        help="comma-separated subset of services to run here (the others run "
+        "elsewhere, reached through --connect)",
+    )
+    parser.add_argument(
+        "--connect",
+        default="",
+        help="zenoh endpoint of a router elsewhere (with --only and no router)",
+    )
+    parser.add_argument(
+        "--port", type=int, default=7447, help="port of the local zenoh router (default 7447)"
+    )
+    parser.add_argument(
+        "--vlm-url",
+        default="",
+        help="OpenAI-compatible VLM server to use instead of the stub, e.g. http://gpu-box:8000/v1",
+    )
+    parser.add_argument("--vlm-port", type=int, default=8901, help="port of the VLM stub")
+    parser.add_argument("--robot", default="robot1", help="robot id (key prefix)")
+    parser.add_argument(
+        "--compose",
+        type=Path,
+        default=DEFAULT_COMPOSE,
+        help="compose file to run (default deploy/compose.yaml)",
+    )
+    parser.add_argument(
+        "--state-dir",
+        type=Path,
+        default=None,
+        help="where services persist state for restarts (default: a new temporary directory)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="do not echo service logs")
+    return parser
+
+
+@dataclass
+class Child:
+    spec: ServiceSpec
+    process: asyncio.subprocess.Process
+    reader: asyncio.Task[None]
+    started_s: float = field(default_factory=time.monotonic)
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: get SIGTERM when the launcher dies (Linux)."""
+    with contextlib.suppress(Exception):
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+
+
+class Launcher:
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.children: dict[str, Child] = {}
+        self.summary: EpisodeSummary | None = None
+        self.health: dict[str, Health] = {}
+        self.interrupted = False
+        self.failed: list[str] = []
+        self._event = asyncio.Event()
+        self._bus: Bus | None = None
+        self._tasks: list[asyncio.Task[None]] = []
+
+    # ------------------------------------------------------------ environment
+    def environment(self, state_dir: Path) -> dict[str, str]:
+        a = self.args
+        router = a.connect or f"tcp/127.0.0.1:{a.port}"
+        vlm_url = a.vlm_url or f"http://127.0.0.1:{a.vlm_port}/v1"
+        env = dict(os.environ)
+        env.update(
+            {
+                "COEXPLORE_ROBOT_ID": a.robot,
+                "COEXPLORE_SEED": str(a.seed),
+                "COEXPLORE_CLOCK_MODE": a.clock,
+                "COEXPLORE_REALTIME_RATE": str(a.rate),
+                "COEXPLORE_MAX_SIM_TIME_S": str(a.max_sim_time),
+                "COEXPLORE_ROUTER": router,
+                "COEXPLORE_ROUTER_LISTEN": f"tcp/127.0.0.1:{a.port}",
+                "COEXPLORE_VLM_URL": vlm_url,
+                "COEXPLORE_VLM_HOST": "127.0.0.1",
+                "COEXPLORE_VLM_PORT": str(a.vlm_port),
+                "COEXPLORE_MISSION": str(a.mission),
+                "COEXPLORE_PLACEHOLDERS": a.placeholders,
+                "COEXPLORE_HOUSE": str(a.house),
+                "COEXPLORE_STATE_DIR": str(state_dir),
+                "PYTHONUNBUFFERED": "1",
+            }
+        )
+        return env
+
+    def selected(self, specs: dict[str, ServiceSpec]) -> list[str]:
+        names = list(specs)
+        if self.args.only:
+            wanted = [n.strip() for n in self.args.only.split(",") if n.strip()]
+            unknown = [n for n in wanted if n not in specs]
+            if unknown:
+                raise ComposeError(f"--only: unknown services {unknown}; known: {names}")
+            names = [n for n in names if n in wanted]
+        if self.args.vlm_url:
+            names = [n for n in names if n != "vlm_stub"]
+        if "router" not in names and not self.args.connect and self.args.only:
+            raise ComposeError("--only without the router needs --connect ENDPOINT")
+        return names
+
+    def settings_for_checks(self, env: dict[str, str]) -> Settings:
+        return Settings(
+            robot_id=self.args.robot,
+            bus=BusParams(connect=(env["COEXPLORE_ROUTER"],), connect_timeout_s=2.0),
+            vlm=Settings().vlm.model_copy(update={"url": env["COEXPLORE_VLM_URL"]}),
+        )
+
+    # --------------------------------------------------------------- processes
+    async def start(self, spec: ServiceSpec, env: dict[str, str]) -> None:
+        command = list(spec.command)
+        if command and command[0] in ("python", "python3"):
+            command[0] = sys.executable
+        process = await asyncio.create_subprocess_exec(
+            *command,
+            cwd=REPO_ROOT,
+            env={**env, **spec.environment},
+            stdin=asyncio.subprocess.DEVNULL,
+            stdout=asyncio.subprocess.PIPE,
+            stderr=asyncio.subprocess.STDOUT,
+            start_new_session=True,  # Ctrl-C reaches the launcher only; it stops them in order
+            preexec_fn=_die_with_parent,
+        )
+        reader = asyncio.create_task(self._echo(spec.name, process))
+        self.children[spec.name] = Child(spec, process, reader)
+        self._tasks.append(asyncio.create_task(self._watch_exit(spec.name, process)))
+
+    async def _echo(self, name: str, process: asyncio.subprocess.Process) -> None:
+        assert process.stdout is not None
+        width = max(len(n) for n in ("sim_bridge", "perception", name))
+        async for raw in process.stdout:
+            if not self.args.quiet:
+                line = raw.decode(errors="replace").rstrip()
+                print(f"{name:<{width}} | {line}", flush=True)
+
+    async def _watch_exit(self, name: str, process: asyncio.subprocess.Process) -> None:
+        code = await process.wait()
+        if code != 0 and not self._stopping:
+            self.failed.append(f"{name} exited with code {code}")
+        self._event.set()
+
+    _stopping = False
+
+    async def wait_healthy(self, name: str, settings: Settings) -> None:
+        spec = self.children[name].spec if name in self.children else None
+        hc = spec.healthcheck if spec else None
+        interval = min(hc.interval_s, 0.5) if hc else 0.5
+        deadline = time.monotonic() + (hc.interval_s * hc.retries if hc else 60.0)
+        while time.monotonic() < deadline:
+            child = self.children.get(name)
+            if child is not None and child.process.returncode is not None:
+                raise RuntimeError(f"{name} exited with code {child.process.returncode}")
+            if await check(name, settings, None if name in ("router", "vlm_stub") else self._bus):
+                return
+            await asyncio.sleep(interval)  # the polling interval of a compose healthcheck
+        raise RuntimeError(f"{name} did not become healthy")
+
+    async def stop_all(self) -> None:
+        self._stopping = True
+        lockstep = [n for n in self.children if n not in INFRASTRUCTURE]
+        infra = [n for n in INFRASTRUCTURE if n in self.children]
+        # Lockstep services end by themselves after the final tick; give them a moment.
+        await self._terminate(lockstep, wait_first_s=GRACE_S if self.summary else 0.0)
+        await self._close_bus()
+        for name in infra:
+            await self._terminate([name], wait_first_s=0.0)
+        for child in self.children.values():
+            with contextlib.suppress(asyncio.CancelledError):
+                await child.reader
+
+    async def _terminate(self, names: list[str], wait_first_s: float) -> None:
+        procs = [self.children[n].process for n in names]
+        if wait_first_s > 0:
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(asyncio.gather(*(p.wait() for p in procs)), wait_first_s)
+        for proc in procs:
+            if proc.returncode is None:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            await asyncio.wait_for(asyncio.gather(*(p.wait() for p in procs)), GRACE_S)
+        except TimeoutError:
+            for proc in procs:
+                if proc.returncode is None:
+                    with contextlib.suppress(ProcessLookupError):
+                        os.killpg(proc.pid, signal.SIGKILL)
+            await asyncio.gather(*(p.wait() for p in procs))
+
+    # --------------------------------------------------------------------- bus
+    async def _open_bus(self, settings: Settings) -> None:
+        self._bus = await open_bus(settings.bus)
+        episode = self._bus.subscribe(keys.episode(self.args.robot))
+        health = self._bus.subscribe(keys.health(self.args.robot, "*"))
+        self._tasks.append(asyncio.create_task(self._on_episode(episode)))
+        self._tasks.append(asyncio.create_task(self._on_health(health)))
+
+    async def _on_episode(self, sub: object) -> None:
+        async for sample in sub:  # type: ignore[attr-defined]
+            assert isinstance(sample, Sample)
+            try:
+                self.summary = codec.decode(sample.payload, EpisodeSummary)
+            except DecodeError:
+                continue
+            self._event.set()
+
+    async def _on_health(self, sub: object) -> None:
+        async for sample in sub:  # type: ignore[attr-defined]
+            assert isinstance(sample, Sample)
+            with contextlib.suppress(DecodeError):
+                msg = codec.decode(sample.payload, Health)
+                self.health[msg.service] = msg
+
+    async def _close_bus(self) -> None:
+        for task in self._tasks:
+            task.cancel()
+        if self._bus is not None:
+            await self._bus.close()
+            self._bus = None
+
+    # -------------------------------------------------------------------- run
+    def _done(self) -> bool:
+        if self.interrupted or self.failed:
+            return True
+        sim = self.children.get("sim_bridge")
+        if sim is not None:
+            return self.summary is not None or sim.process.returncode is not None
+        if self.summary is not None:
+            return True
+        return all(c.process.returncode is not None for c in self.children.values())
+
+    async def run(self) -> int:
+        loop = asyncio.get_running_loop()
+
+        def interrupt() -> None:
+            self.interrupted = True
+            self._event.set()
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, interrupt)
+        wall_start = time.monotonic()
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="coexplore-") as tmp:
+            state_dir = self.args.state_dir or Path(tmp)
+            env = self.environment(state_dir)
+            try:
+                specs = load_compose(self.args.compose, env)
+                names = self.selected(specs)
+            except ComposeError as exc:
+                print(f"coexplore up: {exc}", file=sys.stderr)
+                return 2
+            settings = self.settings_for_checks(env)
+            try:
+                await self._bring_up(specs, names, env, settings)
+                while not self._done():
+                    self._event.clear()
+                    if self._done():
+                        break
+                    await self._event.wait()
+            except RuntimeError as exc:
+                self.failed.append(str(exc))
+            finally:
+                await self.stop_all()
+        self._print_summary(time.monotonic() - wall_start)
+        if self.interrupted:
+            return 130
+        if self.summary is None or (self.failed and self.summary.outcome == "accepted"):
+            return 3
+        return EXIT_CODES.get(self.summary.outcome, 3)
+
+    async def _bring_up(
+        self,
+        specs: dict[str, ServiceSpec],
+        names: list[str],
+        env: dict[str, str],
+        settings: Settings,
+    ) -> None:
+        healthy: set[str] = set()
+        for name in names:
+            if self.interrupted or self.failed:
+                return
+            spec = specs[name]
+            for dep, condition in spec.depends_on.items():
+                if dep not in names or dep in healthy:
+                    continue
+                if condition == "service_healthy":
+                    await self.wait_healthy(dep, settings)
+                    healthy.add(dep)
+                if dep == "router" and self._bus is None:
+                    await self._open_bus(settings)
+            if name != "router" and self._bus is None:
+                await self._open_bus(settings)
+            await self.start(spec, env)
+
+    def _print_summary(self, wall_s: float) -> None:
+        a = self.args
+        lines = [
+            "",
+            "=" * 64,
+            f"coexplore up  mission {a.mission}  house {a.house}  seed {a.seed}  clock {a.clock}",
+        ]
+        s = self.summary
+        if s is not None:
+            speed = s.sim_time_s / s.wall_time_s if s.wall_time_s > 0 else float("nan")
+            lines += [
+                f"  outcome     {s.outcome.upper()}",
+                f"  sim time    {s.sim_time_s:.1f} s   (episode wall {s.wall_time_s:.1f} s, "
+                f"{speed:.1f}x real time; total wall {wall_s:.1f} s)",
+                f"  distance    {s.distance_m:.2f} m",
+                f"  coverage    {100 * s.coverage:.1f} % of the free space",
+                f"  collisions  {s.collisions}",
+            ]
+        else:
+            lines.append("  outcome     no episode summary (the run did not finish)")
+        if self.interrupted:
+            lines.append("  interrupted: every service was stopped")
+        for reason in self.failed:
+            lines.append(f"  failure     {reason}")
+        for name in LOCKSTEP_SERVICES:
+            h = self.health.get(name)
+            if h is not None:
+                counters = ", ".join(f"{k} {v}" for k, v in sorted(h.counters.items())) or "-"
+                lines.append(f"  {name:<11} {h.status:<9} {counters}")
+        lines.append("=" * 64)
+        print("\n".join(lines), flush=True)
+
+
+def main(argv: list[str]) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return asyncio.run(Launcher(args).run())
+    except KeyboardInterrupt:
+        return 130
