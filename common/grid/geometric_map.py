@@ -1,0 +1,176 @@
+"""The planner's view of the geometric layer M_k (paper §IV-A, §IV-C, §IV-D): navigable
+space, frontiers, geodesic distances d(w_i, w_j) and routes, from a wire grid.
+
+Build one :class:`GeometricMap` per planning cycle from the latest grid, then call
+:func:`distance_step` (robot row + pairwise matrix for eq. 10) and :func:`plan_path`
+(the route to the chosen waypoint). Distances are in metres, ``inf`` when unreachable
+through known free space; see :mod:`common.grid.geodesic` for the approximation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import numpy.typing as npt
+
+from common.grid.frontiers import FrontierCluster, extract_frontiers
+from common.grid.geodesic import (
+    CoarseGraph,
+    coarse_graph,
+    distances_from_node,
+    exact_pairwise,
+    voronoi_pairwise,
+)
+from common.grid.inflation import Circle, navigable
+from common.grid.params import GridParams
+from common.grid.paths import Route, Unreachable, allowed_mask, nearest_cell, plan_route
+from common.msgs import GridInfo
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Waypoints farther than this from any navigable cell are unreachable [m].
+SNAP_M = 1.0
+
+
+class GeometricMap:
+    """Navigable space and its coarse graph for one grid (``cells`` int8 -1/0/100).
+
+    Everything is computed lazily and cached: construct it freely.
+    """
+
+    def __init__(
+        self, cells: npt.ArrayLike, info: GridInfo, params: GridParams | None = None
+    ) -> None:
+        self.cells = np.asarray(cells, dtype=np.int8)
+        if self.cells.shape != (info.rows, info.cols):
+            raise ValueError(f"cells shape {self.cells.shape} != ({info.rows}, {info.cols})")
+        self.info = info
+        self.params = params or GridParams()
+
+    @cached_property
+    def nav(self) -> BoolArray:
+        """Free cells outside the robot-radius inflation of occupied cells."""
+        return navigable(self.cells, self.info.resolution_m, self.params.robot_radius_m)
+
+    @cached_property
+    def coarse(self) -> CoarseGraph:
+        return coarse_graph(self.nav, self.info, self.params.geodesic_resolution_m)
+
+    @property
+    def escape_m(self) -> float:
+        """How far outside navigable space a start may lie [m]: the inflation margin and
+        a little more."""
+        return self.params.robot_radius_m + 0.3
+
+    def component_at(self, xy_m: tuple[float, float]) -> int:
+        """Label of the navigable component at (or, within ``escape_m``, next to) the
+        point; 0 if none."""
+        cell = nearest_cell(self.nav, self.info, xy_m, self.escape_m)
+        return 0 if cell is None else int(self.coarse.fine_label[cell])
+
+    def reachable(self, robot_xy_m: tuple[float, float]) -> BoolArray:
+        """Navigable cells of the robot's component."""
+        lab = self.component_at(robot_xy_m)
+        if lab == 0:
+            return np.zeros_like(self.nav)
+        return np.asarray(self.coarse.fine_label == lab, dtype=bool)
+
+    def frontiers(self, robot_xy_m: tuple[float, float] | None = None) -> list[FrontierCluster]:
+        """Frontier pieces; with the robot position, waypoints are snapped to cells the
+        robot can reach (pieces with none are dropped)."""
+        reach = None if robot_xy_m is None else self.reachable(robot_xy_m)
+        return extract_frontiers(self.cells, self.info, self.params, reach)
+
+    def nodes(self, xy_m: npt.ArrayLike, snap_m: float = SNAP_M) -> npt.NDArray[np.intp]:
+        return self.coarse.nodes_for(xy_m, snap_m)
+
+
+def _points(points_xy: npt.ArrayLike) -> FloatArray:
+    return np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
+
+
+def distances_from(
+    gmap: GeometricMap, source_xy: tuple[float, float], targets_xy: npt.ArrayLike
+) -> FloatArray:
+    """Geodesic distances [m] from ``source_xy`` to each target (exact on the coarse
+    graph; inf when unreachable). The source may lie in the inflation margin."""
+    targets = _points(targets_xy)
+    src = gmap.nodes(np.array([source_xy]), gmap.escape_m)[0]
+    return distances_from_node(gmap.coarse.graph, int(src), gmap.nodes(targets))
+
+
+def pairwise_distances(
+    gmap: GeometricMap, points_xy: npt.ArrayLike, exact: bool = False
+) -> FloatArray:
+    """Symmetric (K, K) geodesic distances [m] between the points (inf: unreachable):
+    the one-pass approximation of :mod:`common.grid.geodesic`, or with ``exact`` one
+    Dijkstra per point on the coarse graph."""
+    nodes = gmap.nodes(_points(points_xy))
+    graph = gmap.coarse.graph
+    if exact:
+        return exact_pairwise(graph, nodes)
+    return voronoi_pairwise(graph, nodes)
+
+
+@dataclass(frozen=True)
+class DistanceStep:
+    """The distances eq. 10 needs: ``robot_row[j]`` = d(p_k, w_j) and
+    ``pairwise[i, j]`` = d(w_i, w_j), in metres (inf: unreachable)."""
+
+    robot_row: FloatArray
+    pairwise: FloatArray
+
+
+def distance_step(
+    gmap: GeometricMap, robot_xy: tuple[float, float], points_xy: npt.ArrayLike
+) -> DistanceStep:
+    """The robot row (exact on the coarse graph) and the pairwise matrix (one pass)."""
+    pts = _points(points_xy)
+    return DistanceStep(
+        robot_row=distances_from(gmap, robot_xy, pts), pairwise=pairwise_distances(gmap, pts)
+    )
+
+
+def plan_route_on(
+    gmap: GeometricMap,
+    start_xy: tuple[float, float],
+    goal_xy: tuple[float, float],
+    forbidden_circles: Sequence[Circle] = (),
+) -> Route | Unreachable:
+    """The route from ``start_xy`` to ``goal_xy`` avoiding unknown, inflated-occupied and
+    forbidden space (:mod:`common.grid.paths`), or why there is none."""
+    if forbidden_circles:
+        allowed = allowed_mask(gmap.nav, gmap.info, forbidden_circles)
+        coarse = coarse_graph(allowed, gmap.info, gmap.params.geodesic_resolution_m)
+    else:
+        allowed, coarse = gmap.nav, gmap.coarse
+    start = (float(start_xy[0]), float(start_xy[1]))
+    escape = gmap.escape_m
+    for x_m, y_m, r_m in forbidden_circles:
+        if (start[0] - x_m) ** 2 + (start[1] - y_m) ** 2 <= r_m * r_m:
+            escape = max(escape, r_m + gmap.escape_m)
+    return plan_route(
+        allowed,
+        gmap.info,
+        coarse,
+        start,
+        (float(goal_xy[0]), float(goal_xy[1])),
+        escape_m=escape,
+        goal_snap_m=SNAP_M,
+    )
+
+
+def plan_path(
+    gmap: GeometricMap,
+    start_xy: tuple[float, float],
+    goal_xy: tuple[float, float],
+    forbidden_circles: Sequence[Circle] = (),
+) -> FloatArray | None:
+    """The route as an (N, 2) array of metres, or ``None`` when the goal cannot be
+    reached (:func:`plan_route_on` says why)."""
+    route = plan_route_on(gmap, start_xy, goal_xy, forbidden_circles)
+    return route.path_xy_m if isinstance(route, Route) else None
