@@ -48,14 +48,17 @@ class Room:
 
 @dataclass(frozen=True)
 class Door:
-    """An opening in a wall between two rooms (``room_b`` is -1 for the outside): the
-    opening is the segment ``a``-``b`` along the wall, ``width_m`` long."""
+    """A passage in a wall between two rooms (``room_b`` is -1 for the outside): the
+    segment ``a``-``b`` along the wall, ``width_m`` long. ``kind`` is ``"door"`` (a
+    doorway) or ``"opening"`` (no wall at all between the rooms). Doors to the outside
+    stay closed."""
 
     door_id: str
     room_a: int
     room_b: int
     a: Point
     b: Point
+    kind: str = "door"
 
     @property
     def width_m(self) -> float:
@@ -240,6 +243,8 @@ class House:
         for seg in wall_segments:
             raster.mark_segment(walls, seg.a, seg.b, half, value=True)
         for door in doors:
+            if door.room_a < 0 or door.room_b < 0:
+                continue
             # Cut the opening through the full wall thickness (plus a cell of slack so
             # that no sliver of wall survives rounding).
             raster.mark_segment(walls, door.a, door.b, half + resolution_m, value=False, caps=False)

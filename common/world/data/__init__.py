@@ -1,0 +1,1 @@
+"""Data shipped with the world package (see SOURCE.md here)."""
