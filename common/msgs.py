@@ -387,9 +387,12 @@ EpisodeOutcome = Literal["accepted", "violated", "infeasible", "timeout", "abort
 
 
 class EpisodeSummary(Message):
-    """The end of an episode, ``sim/episode``: what ``coexplore up`` prints."""
+    """The end of an episode, ``sim/episode``: what ``coexplore up`` prints.
 
-    schema_version: Literal[1] = 1
+    ``trajectory_sha256`` digests the true pose (tick, x, y, yaw as little-endian
+    int64 + 3 float64) of every tick: equal digests mean identical trajectories."""
+
+    schema_version: Literal[2] = 2
     header: Header
     outcome: EpisodeOutcome
     sim_time_s: float
@@ -398,6 +401,7 @@ class EpisodeSummary(Message):
     coverage: float = Field(ge=0.0, le=1.0)
     collisions: int = 0
     mission_name: str = ""
+    trajectory_sha256: str = ""
 
 
 class SetMissionRequest(Message):

@@ -10,6 +10,8 @@ the :class:`common.msgs.EpisodeSummary` (outcome, sim time, distance, coverage).
 from __future__ import annotations
 
 import argparse
+import hashlib
+import struct
 import time
 from collections.abc import Sequence
 
@@ -58,7 +60,7 @@ class SimBridgeService:
         self._goal: BaseGoal | None = None
         self._wall_start = time.monotonic()
         self.outcome: EpisodeOutcome | None = None
-        self.trajectory: list[tuple[float, float, float]] = []
+        self._trajectory = hashlib.sha256()
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
@@ -79,7 +81,10 @@ class SimBridgeService:
         else:
             self.sim.step(ctx.dt_s, self._goal)
         pose = self.sim.reported_pose()
-        self.trajectory.append((round(ctx.stamp_s, 6), self.sim.pose.x_m, self.sim.pose.y_m))
+        true_pose = self.sim.pose
+        self._trajectory.update(
+            struct.pack("<qddd", ctx.tick, true_pose.x_m, true_pose.y_m, true_pose.yaw_rad)
+        )
         v, w = self.sim.velocity
         key = keys.pose(self.robot)
         ctx.publish(
@@ -145,6 +150,7 @@ class SimBridgeService:
                 coverage=min(1.0, self.sim.observed_free_fraction()),
                 collisions=self.sim.collisions,
                 mission_name=self.mission_name,
+                trajectory_sha256=self._trajectory.hexdigest(),
             ),
         )
 

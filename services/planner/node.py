@@ -1,0 +1,219 @@
+"""planner: at 2 Hz (paper §V "Planning") turns the map, the scene graph and the mission
+state into a plan (``planner/plan``) and the next navigation goal (``nav/goal``).
+
+The shell keeps the latest inputs (the grid rebuilt from snapshots and deltas), hands
+them to a strategy (``services/planner/strategies``) and publishes its decision with the
+path to the first waypoint. A goal that stays the same keeps its id, so the base keeps
+its progress along it.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+import numpy as np
+
+from common import keys
+from common.bus.service import Input, RequestHandler, TickContext
+from common.grid.occupancy import GridAssembler
+from common.ltlf.dfa import Dfa, Edge
+from common.msgs import (
+    DfaMsg,
+    FrontierList,
+    GridDelta,
+    GridSnapshot,
+    MissionState,
+    NavGoal,
+    NDArray,
+    Plan,
+    PlanWaypoint,
+    Pose2D,
+    PoseStamped,
+    SceneGraph,
+)
+from common.settings import Settings
+from services.planner.geometry import PlanningGeometry
+from services.planner.strategies.base import Strategy, Waypoint
+from services.planner.strategies.frontier_then_target import FrontierThenTarget
+from services.planner.world_model import MissionView, PlanningInputs
+
+STRATEGIES: dict[str, type[FrontierThenTarget]] = {"frontier_then_target": FrontierThenTarget}
+#: A new goal within this distance [m] of the current one is the same goal.
+SAME_GOAL_M = 0.3
+
+
+def dfa_of(msg: DfaMsg) -> Dfa:
+    """The automaton carried by a ``mission/dfa`` message."""
+    per_source: list[list[Edge]] = [[] for _ in range(msg.n_states)]
+    for edge in msg.edges:
+        per_source[edge.source].append(Edge(target=edge.target, cubes=edge.cubes))
+    return Dfa(
+        atoms=msg.atoms,
+        initial=msg.initial,
+        accepting=frozenset(msg.accepting),
+        edges=tuple(tuple(edges) for edges in per_source),
+    )
+
+
+class PlannerService:
+    name = "planner"
+
+    def __init__(self, settings: Settings, strategy: Strategy) -> None:
+        self.settings = settings
+        self.robot = r = settings.robot_id
+        self.strategy = strategy
+        self.period_ticks = max(1, round(1.0 / (settings.planner.rate_hz * settings.clock.dt_s)))
+        self.inputs: Sequence[Input] = (
+            Input(keys.pose(r), PoseStamped, producer="sim_bridge", keep_last=1),
+            Input(keys.grid(r), (GridSnapshot, GridDelta), producer="mapping"),
+            Input(keys.frontiers(r), FrontierList, producer="mapping", keep_last=1),
+            Input(keys.scene_graph(r), SceneGraph, producer="perception", keep_last=1),
+            Input(keys.mission_dfa(r), DfaMsg, producer="mission", keep_last=1),
+            Input(keys.mission_state(r), MissionState, producer="mission", keep_last=1),
+        )
+        self.grid = GridAssembler()
+        self.pose: Pose2D | None = None
+        self.frontiers = np.zeros((0, 2))
+        self.scene: SceneGraph | None = None
+        self.dfa_msg: DfaMsg | None = None
+        self.dfa: Dfa | None = None
+        self.state: MissionState | None = None
+        self.goal_id = 0
+        self.goal_xy: tuple[float, float] | None = None
+        self.last_detail = ""
+
+    def queryables(self) -> dict[str, RequestHandler]:
+        return {}
+
+    def health_detail(self) -> tuple[str, str]:
+        return ("ok", self.last_detail)
+
+    def _absorb(self, ctx: TickContext) -> None:
+        r = self.robot
+        for msg in ctx.inbox.get(keys.grid(r), []):
+            if isinstance(msg, GridSnapshot | GridDelta) and not self.grid.apply(msg):
+                ctx.counters["grid_deltas_rejected"] += 1
+        pose = ctx.latest(keys.pose(r))
+        if isinstance(pose, PoseStamped):
+            self.pose = pose.pose
+        frontiers = ctx.latest(keys.frontiers(r))
+        if isinstance(frontiers, FrontierList):
+            self.frontiers = np.array(
+                [[f.x_m, f.y_m] for f in frontiers.frontiers], dtype=np.float64
+            ).reshape(-1, 2)
+        scene = ctx.latest(keys.scene_graph(r))
+        if isinstance(scene, SceneGraph):
+            self.scene = scene
+        dfa = ctx.latest(keys.mission_dfa(r))
+        if isinstance(dfa, DfaMsg):
+            self.dfa_msg, self.dfa = dfa, dfa_of(dfa)
+        state = ctx.latest(keys.mission_state(r))
+        if isinstance(state, MissionState):
+            self.state = state
+
+    def _mission_view(self) -> MissionView | None:
+        if self.dfa is None or self.dfa_msg is None:
+            return None
+        q = self.state.dfa_state if self.state is not None else self.dfa.initial
+        return MissionView(self.dfa, q, dict(self.dfa_msg.atom_specs))
+
+    async def on_tick(self, ctx: TickContext) -> None:
+        self._absorb(ctx)
+        cells = self.grid.cells
+        if self.pose is None or cells is None or self.grid.info is None:
+            return
+        if self.state is not None and self.state.status != "running":
+            self._publish_goal(ctx, None, stop=True)
+            return
+        inputs = PlanningInputs(
+            pose=self.pose,
+            cells=cells,
+            info=self.grid.info,
+            frontiers_xy_m=self.frontiers,
+            objects=self.scene.objects if self.scene else (),
+            rooms=self.scene.rooms if self.scene else (),
+            related=dict(self.scene.related) if self.scene else {},
+            mission=self._mission_view(),
+        )
+        robot_xy = (self.pose.x_m, self.pose.y_m)
+        probe = PlanningGeometry(cells, self.grid.info, robot_xy, self.settings)
+        decision = self.strategy.decide(inputs, probe, self.settings)
+        geometry = (
+            PlanningGeometry(cells, self.grid.info, robot_xy, self.settings, decision.forbidden)
+            if decision.forbidden
+            else probe
+        )
+        self.last_detail = "; ".join(decision.notes)
+        key = keys.plan(self.robot)
+        ctx.publish(
+            key,
+            Plan(
+                header=ctx.header(key),
+                dfa_state=inputs.mission.state if inputs.mission else -1,
+                waypoints=tuple(
+                    PlanWaypoint(
+                        kind=w.kind,
+                        x_m=w.x_m,
+                        y_m=w.y_m,
+                        value=w.value,
+                        cost=w.cost,
+                        label=w.label,
+                    )
+                    for w in decision.waypoints
+                ),
+            ),
+        )
+        for waypoint in decision.waypoints:
+            path = geometry.path_to(waypoint.x_m, waypoint.y_m)
+            if path is not None:
+                self._publish_goal(ctx, waypoint, path=path)
+                return
+            ctx.counters["unreachable_waypoints"] += 1
+        self._publish_goal(ctx, None, stop=True)
+
+    def _publish_goal(
+        self,
+        ctx: TickContext,
+        waypoint: Waypoint | None,
+        path: np.ndarray | None = None,
+        stop: bool = False,
+    ) -> None:
+        if waypoint is None:
+            xy = (self.pose.x_m, self.pose.y_m) if self.pose else (0.0, 0.0)
+        else:
+            xy = (waypoint.x_m, waypoint.y_m)
+        if (
+            self.goal_xy is None
+            or stop
+            or np.hypot(xy[0] - self.goal_xy[0], xy[1] - self.goal_xy[1]) > SAME_GOAL_M
+        ):
+            self.goal_id += 1
+        self.goal_xy = None if stop else xy
+        key = keys.nav_goal(self.robot)
+        ctx.publish(
+            key,
+            NavGoal(
+                header=ctx.header(key),
+                goal_id=self.goal_id,
+                goal=Pose2D(x_m=xy[0], y_m=xy[1], yaw_rad=0.0),
+                path_xy_m=NDArray.from_array(
+                    np.zeros((0, 2)) if path is None else np.asarray(path, dtype=np.float64)
+                ),
+                dwell_s=waypoint.dwell_s if waypoint is not None else 0.0,
+                stop=stop,
+            ),
+        )
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--strategy",
+        choices=sorted(STRATEGIES),
+        default="frontier_then_target",
+        help="planning strategy",
+    )
+
+
+def build(settings: Settings, args: argparse.Namespace) -> PlannerService:
+    return PlannerService(settings, STRATEGIES[args.strategy]())

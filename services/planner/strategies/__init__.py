@@ -1,0 +1,1 @@
+"""Planning strategies: each turns one stage's inputs into an ordered plan."""

@@ -1,0 +1,102 @@
+"""A first, simple strategy: go to the nearest frontier until an object that advances the
+mission is in the scene graph, then to that object, and dwell.
+
+Mission-aware in the one way that keeps it safe: an atom whose truth would lead the DFA
+from q_k into a blocking state (paper §IV-D: "never walk into a state from which the
+mission cannot be finished") is forbidden, and its objects become discs of radius
+r_visit + margin that the path avoids; atoms that move q_k towards acceptance give the
+targets. It is the geometric-exploration baseline of ARCHITECTURE.md §7 (FUEL-like
+exploration, LTL execution as soon as a target is known), not the paper's planner.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from common.ltlf.analysis import blocking_states, forbidden_atoms, outgoing_atoms, successor
+from common.settings import Settings
+from services.planner.strategies.base import Circle, Geometry, PlanDecision, Waypoint
+from services.planner.world_model import PlanningInputs
+
+#: Extra clearance [m] kept from forbidden objects beyond r_visit.
+FORBIDDEN_MARGIN_M = 0.25
+#: Stand this close to a target (fraction of r_visit), leaving room for the follower's
+#: goal tolerance and the estimate's noise.
+APPROACH_FRACTION = 0.6
+#: Dwell this much longer than τ [s]: the monitor needs τ of continuous presence.
+DWELL_MARGIN_S = 1.0
+
+
+class FrontierThenTarget:
+    name = "frontier_then_target"
+
+    def decide(
+        self, inputs: PlanningInputs, geometry: Geometry, settings: Settings
+    ) -> PlanDecision:
+        r_visit = settings.mission.r_visit_m
+        targets: list[Waypoint] = []
+        forbidden: list[Circle] = []
+        notes: list[str] = []
+        mission = inputs.mission
+        if mission is not None:
+            dfa, q = mission.dfa, mission.state
+            blocking = blocking_states(dfa)
+            advancing = [
+                atom
+                for atom in sorted(outgoing_atoms(dfa, q))
+                if successor(dfa, q, (atom,)) not in (q, *blocking)
+            ]
+            banned_categories = {mission.category(a) for a in forbidden_atoms(dfa, q)}
+            for obj in inputs.objects:
+                if obj.category in banned_categories:
+                    forbidden.append((obj.x_m, obj.y_m, r_visit + FORBIDDEN_MARGIN_M))
+            for atom in advancing:
+                category = mission.category(atom)
+                for obj in inputs.objects:
+                    if obj.category != category:
+                        continue
+                    spot = geometry.approach_point(obj.x_m, obj.y_m, APPROACH_FRACTION * r_visit)
+                    if spot is None:
+                        notes.append(f"{category} #{obj.object_id}: no reachable spot near it")
+                        continue
+                    if any(np.hypot(spot[0] - x, spot[1] - y) < r for x, y, r in forbidden):
+                        notes.append(f"{category} #{obj.object_id}: next to a forbidden object")
+                        continue
+                    targets.append(
+                        Waypoint(
+                            kind="mission",
+                            x_m=spot[0],
+                            y_m=spot[1],
+                            value=settings.planner.v_max,
+                            cost=0.0,
+                            label=f"{atom}:{category}#{obj.object_id}",
+                            dwell_s=mission.dwell_s(atom) + DWELL_MARGIN_S,
+                        )
+                    )
+        frontiers = [
+            Waypoint(
+                kind="frontier",
+                x_m=float(x),
+                y_m=float(y),
+                value=settings.planner.v_g,
+                cost=0.0,
+                label="frontier",
+            )
+            for x, y in inputs.frontiers_xy_m
+        ]
+        ordered = self._by_distance(targets, geometry) + self._by_distance(frontiers, geometry)
+        return PlanDecision(tuple(ordered), tuple(forbidden), tuple(notes))
+
+    @staticmethod
+    def _by_distance(candidates: list[Waypoint], geometry: Geometry) -> list[Waypoint]:
+        if not candidates:
+            return []
+        xy = np.array([[w.x_m, w.y_m] for w in candidates], dtype=np.float64)
+        dist = geometry.robot_distances(xy)
+        order = sorted(range(len(candidates)), key=lambda i: (dist[i], i))
+        return [
+            Waypoint(w.kind, w.x_m, w.y_m, w.value, float(dist[i]), w.label, w.dwell_s)
+            for i in order
+            if np.isfinite(dist[i])
+            for w in (candidates[i],)
+        ]
