@@ -16,6 +16,9 @@
   are used, the explicit assumption that the robot satisfies one proposition at a time
   (objects of different categories farther apart than 2 r_visit); r then counts the
   remaining propositions and b the branches of the mission, as eqs. 7-8 intend.
+  ``symbols`` generalises this: only the listed symbols are used (e.g.
+  :func:`common.ltlf.mission_file.one_object_symbols`, which knows that staying 5 s at
+  the fridge also makes "near the fridge" true).
 - Blocking states: no path to acceptance.
 
 **Cycles.** The paper assumes automata that are acyclic up to self-loops; LTLf
@@ -40,17 +43,28 @@ from collections.abc import Collection, Iterable
 from dataclasses import dataclass
 from typing import Literal
 
-from common.ltlf.dfa import Dfa, Edge, StateId, step
+from common.ltlf.dfa import Dfa, Edge, StateId, Symbol, step
 
 INF = math.inf
 Verdict = Literal["satisfied", "violated", "currently_satisfied", "currently_violated"]
 
 
 def edge_usable(
-    dfa: Dfa, edge: Edge, allowed: Collection[str] | None = None, max_true: int | None = None
+    dfa: Dfa,
+    edge: Edge,
+    allowed: Collection[str] | None = None,
+    max_true: int | None = None,
+    symbols: Collection[Symbol] | None = None,
 ) -> bool:
-    """Whether some symbol with only ``allowed`` atoms true, at most ``max_true`` of them,
-    satisfies the guard."""
+    """Whether some symbol with only ``allowed`` atoms true, at most ``max_true`` of them
+    and among ``symbols`` when given, satisfies the guard."""
+    if symbols is not None:
+        return any(
+            (allowed is None or s <= set(allowed))
+            and (max_true is None or len(s & set(dfa.atoms)) <= max_true)
+            and edge.matches(dfa.symbol_mask(s))
+            for s in symbols
+        )
     forbidden = [] if allowed is None else [i for i, a in enumerate(dfa.atoms) if a not in allowed]
     for cube in edge.cubes:
         if any(cube[i] == 1 for i in forbidden):
@@ -62,20 +76,27 @@ def edge_usable(
 
 
 def graph(
-    dfa: Dfa, allowed: Collection[str] | None = None, max_true: int | None = None
+    dfa: Dfa,
+    allowed: Collection[str] | None = None,
+    max_true: int | None = None,
+    symbols: Collection[Symbol] | None = None,
 ) -> tuple[tuple[StateId, ...], ...]:
     """Successor states of each state through usable transitions (self-loops included)."""
     return tuple(
-        tuple(e.target for e in out if edge_usable(dfa, e, allowed, max_true)) for out in dfa.edges
+        tuple(e.target for e in out if edge_usable(dfa, e, allowed, max_true, symbols))
+        for out in dfa.edges
     )
 
 
 def distance_to_accept(
-    dfa: Dfa, allowed: Collection[str] | None = None, max_true: int | None = None
+    dfa: Dfa,
+    allowed: Collection[str] | None = None,
+    max_true: int | None = None,
+    symbols: Collection[Symbol] | None = None,
 ) -> tuple[float, ...]:
     """r(q) for every state: fewest usable transitions to an accepting state (inf if none)."""
     preds: list[list[StateId]] = [[] for _ in dfa.states]
-    for q, succ in enumerate(graph(dfa, allowed, max_true)):
+    for q, succ in enumerate(graph(dfa, allowed, max_true, symbols)):
         for t in succ:
             if t != q:
                 preds[t].append(q)
@@ -148,10 +169,13 @@ def cyclic_components(dfa: Dfa) -> tuple[frozenset[StateId], ...]:
 
 
 def path_counts(
-    dfa: Dfa, allowed: Collection[str] | None = None, max_true: int | None = None
+    dfa: Dfa,
+    allowed: Collection[str] | None = None,
+    max_true: int | None = None,
+    symbols: Collection[Symbol] | None = None,
 ) -> tuple[int, ...]:
     """b(q) for every state (see the module docstring; 0 where acceptance is unreachable)."""
-    succ = graph(dfa, allowed, max_true)
+    succ = graph(dfa, allowed, max_true, symbols)
     comps = _sccs(succ)  # reverse topological: successors' components come first
     comp_of = {q: k for k, comp in enumerate(comps) for q in comp}
     b_comp: list[int] = [0] * len(comps)
@@ -165,10 +189,14 @@ def path_counts(
 
 
 def reachable(
-    dfa: Dfa, q: StateId, allowed: Collection[str] | None = None, max_true: int | None = None
+    dfa: Dfa,
+    q: StateId,
+    allowed: Collection[str] | None = None,
+    max_true: int | None = None,
+    symbols: Collection[Symbol] | None = None,
 ) -> frozenset[StateId]:
     """States reachable from q (q included) through usable transitions."""
-    succ = graph(dfa, allowed, max_true)
+    succ = graph(dfa, allowed, max_true, symbols)
     seen = {q}
     queue = deque([q])
     while queue:
@@ -181,10 +209,13 @@ def reachable(
 
 
 def blocking_states(
-    dfa: Dfa, allowed: Collection[str] | None = None, max_true: int | None = None
+    dfa: Dfa,
+    allowed: Collection[str] | None = None,
+    max_true: int | None = None,
+    symbols: Collection[Symbol] | None = None,
 ) -> frozenset[StateId]:
     """States with no usable path to acceptance (r = inf)."""
-    r = distance_to_accept(dfa, allowed, max_true)
+    r = distance_to_accept(dfa, allowed, max_true, symbols)
     return frozenset(q for q, d in enumerate(r) if d == INF)
 
 
@@ -247,13 +278,17 @@ class DfaAnalysis:
 
 
 def analyse(
-    dfa: Dfa, allowed: Collection[str] | None = None, max_true: int | None = None
+    dfa: Dfa,
+    allowed: Collection[str] | None = None,
+    max_true: int | None = None,
+    symbols: Collection[Symbol] | None = None,
 ) -> DfaAnalysis:
-    """r, b and blocking restricted to ``allowed`` and ``max_true``; cycles, sinks, atoms."""
+    """r, b and blocking restricted to ``allowed``, ``max_true`` and ``symbols``; cycles,
+    sinks and outgoing atoms of the whole automaton."""
     return DfaAnalysis(
-        r=distance_to_accept(dfa, allowed, max_true),
-        b=path_counts(dfa, allowed, max_true),
-        blocking=blocking_states(dfa, allowed, max_true),
+        r=distance_to_accept(dfa, allowed, max_true, symbols),
+        b=path_counts(dfa, allowed, max_true, symbols),
+        blocking=blocking_states(dfa, allowed, max_true, symbols),
         cyclic=cyclic_components(dfa),
         accepting_sinks=accepting_sinks(dfa),
         outgoing=tuple(outgoing_atoms(dfa, q) for q in dfa.states),

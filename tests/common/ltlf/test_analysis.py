@@ -31,7 +31,8 @@ DISJUNCTIVE = "(F(a & F b) & G !c) | (F(c & F d) & G !a)"
 def test_search() -> None:
     dfa = compile_ltlf(SEARCH)
     q1 = successor(dfa, 0, {"a"})
-    assert distance_to_accept(dfa) == (1, 0) if q1 == 1 else (0, 1)
+    assert q1 == 1
+    assert distance_to_accept(dfa) == (1, 0)
     assert path_counts(dfa) == (1, 1)
     assert successor(dfa, 0, set()) == 0
     assert outgoing_atoms(dfa, 0) == {"a"}
