@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 
 class MissionParams(BaseModel):
@@ -10,5 +10,10 @@ class MissionParams(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    r_visit_m: float = 0.75
-    tau_visit_s: float = 5.0
+    #: Distance [m] from an object instance within which the robot is "at" it.
+    r_visit_m: float = Field(default=0.75, gt=0.0)
+    #: Default dwell τ [s] of an atom that occurs positively and gives no ``dwell_s``.
+    tau_visit_s: float = Field(default=5.0, ge=0.0)
+    #: Directory [path] where the mission service persists its state after each change and
+    #: resumes from on start; ``None``: no persistence. One file per robot id.
+    state_dir: str | None = None

@@ -1,0 +1,245 @@
+"""Mission monitoring (paper §IV-B and §V "Mission monitoring"): q_{k+1} = δ(q_k, σ_k).
+
+Propositions ℓ^λ_τ: atom ``x`` on category λ with dwell τ is true at step k when the
+robot has stayed within r_visit (0.75 m) of one or more instances of λ without
+interruption for at least τ seconds. The stay is timed from the first step found in
+range (it starts at 0 s and grows by ``dt_s`` per step in range); leaving range resets
+it. τ = 0 makes the atom true on entry, which is how constraints such as ``G !sofa``
+are violated at once. τ comes from :func:`common.ltlf.mission_file.atom_dwell_s`: the
+file's ``dwell_s``, else τ_visit (5 s) if the atom occurs positively in the formula's
+negation normal form, else 0 (it only occurs negated).
+
+The objects are whatever the caller believes: the estimated scene graph for the robot,
+the ground-truth objects for the benchmark's judge (same code, same verdicts).
+
+Status after each step:
+
+- ``violated``: q is blocking (no path to acceptance: the rejecting sink of the
+  minimal DFA), "violated forever";
+- ``accepted``: q is accepting. The prefix satisfies the mission if it ended now, and
+  the episode ends here: even when q is not an accepting sink (``G !sofa`` still binds
+  in ``F bed & G !sofa``), the monitor stops at the first acceptance;
+- ``running``: otherwise.
+
+Both verdicts latch: later steps leave the state unchanged. Before the first step the
+status is ``running`` whatever q0 is (the empty trace is "before the first
+observation").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+from common.ltlf.analysis import blocking_states
+from common.ltlf.compiler import compile_ltlf
+from common.ltlf.dfa import Dfa, StateId, step
+from common.ltlf.mission_file import atom_dwell_s, mission_formula
+from common.ltlf.params import MissionParams
+from common.msgs import DfaTransition, Header, MissionSpec, MissionState
+
+MonitorStatus = Literal["running", "accepted", "violated"]
+#: Slack on dwell comparisons [s]: 50 steps of 0.1 s add up to 4.999999999999998 s.
+_DWELL_EPS_S = 1e-6
+
+
+def normalise_category(category: str) -> str:
+    """Lower case, single spaces: "Dining  Table" -> "dining table"."""
+    return " ".join(category.split()).lower()
+
+
+@dataclass(frozen=True)
+class Proposition:
+    """ℓ^λ_τ: be within r_visit of a ``category`` instance for ``dwell_s`` seconds."""
+
+    atom: str
+    category: str
+    dwell_s: float
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """An object instance the monitor may see: its category and map position [m]."""
+
+    category: str
+    x_m: float
+    y_m: float
+
+
+@dataclass(frozen=True)
+class MonitorState:
+    """Everything the monitor remembers; :meth:`to_dict` / :meth:`from_dict` persist it.
+
+    ``stay_s[atom]`` is how long the robot has been in range of the atom's category in
+    the current stay (absent when out of range).
+    """
+
+    dfa_state: StateId
+    status: MonitorStatus = "running"
+    true_atoms: tuple[str, ...] = ()
+    stay_s: Mapping[str, float] = field(default_factory=dict)
+    history: tuple[DfaTransition, ...] = ()
+    steps: int = 0
+    stamp_s: float | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.status != "running"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "dfa_state": self.dfa_state,
+            "status": self.status,
+            "true_atoms": list(self.true_atoms),
+            "stay_s": dict(self.stay_s),
+            "history": [t.model_dump(mode="json") for t in self.history],
+            "steps": self.steps,
+            "stamp_s": self.stamp_s,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> MonitorState:
+        status = data["status"]
+        if status not in ("running", "accepted", "violated"):
+            raise ValueError(f"unknown monitor status {status!r}")
+        return cls(
+            dfa_state=int(data["dfa_state"]),
+            status=status,
+            true_atoms=tuple(str(a) for a in data["true_atoms"]),
+            stay_s={str(k): float(v) for k, v in data["stay_s"].items()},
+            history=tuple(DfaTransition.model_validate(t) for t in data["history"]),
+            steps=int(data["steps"]),
+            stamp_s=None if data["stamp_s"] is None else float(data["stamp_s"]),
+        )
+
+
+@dataclass(frozen=True)
+class MissionModel:
+    """The fixed part of a monitored mission: its automaton and its propositions."""
+
+    name: str
+    dfa: Dfa
+    propositions: Mapping[str, Proposition]
+    r_visit_m: float
+    blocking: frozenset[StateId]
+
+    @classmethod
+    def from_spec(cls, spec: MissionSpec, params: MissionParams) -> MissionModel:
+        """Compile the mission (ValueError / LtlfSyntaxError on a bad formula)."""
+        formula = mission_formula(spec)
+        dfa = compile_ltlf(formula, tuple(spec.atoms))
+        dwell = atom_dwell_s(spec, params.tau_visit_s)
+        props = {
+            atom: Proposition(atom, normalise_category(a.object), dwell[atom])
+            for atom, a in spec.atoms.items()
+        }
+        return cls(spec.name, dfa, props, params.r_visit_m, blocking_states(dfa))
+
+    def initial_state(self) -> MonitorState:
+        return MonitorState(dfa_state=self.dfa.initial)
+
+    def in_range(self, x_m: float, y_m: float, objects: Iterable[SceneObject]) -> set[str]:
+        """Categories with an instance within r_visit of (x_m, y_m)."""
+        wanted = {p.category for p in self.propositions.values()}
+        near: set[str] = set()
+        for obj in objects:
+            category = normalise_category(obj.category)
+            if (
+                category in wanted
+                and category not in near
+                and math.hypot(obj.x_m - x_m, obj.y_m - y_m) <= self.r_visit_m
+            ):
+                near.add(category)
+        return near
+
+    def status_of(self, q: StateId) -> MonitorStatus:
+        if q in self.blocking:
+            return "violated"
+        if q in self.dfa.accepting:
+            return "accepted"
+        return "running"
+
+    def step(
+        self,
+        state: MonitorState,
+        x_m: float,
+        y_m: float,
+        objects: Iterable[SceneObject],
+        dt_s: float,
+        stamp_s: float,
+    ) -> MonitorState:
+        """One monitor step with the robot at (x_m, y_m) seeing ``objects``."""
+        if state.done:
+            return state
+        near = self.in_range(x_m, y_m, objects)
+        stay: dict[str, float] = {}
+        true: list[str] = []
+        for atom, prop in self.propositions.items():
+            if prop.category not in near:
+                continue
+            previous = state.stay_s.get(atom)
+            stay[atom] = 0.0 if previous is None else previous + dt_s
+            if stay[atom] + _DWELL_EPS_S >= prop.dwell_s:
+                true.append(atom)
+        q = step(self.dfa, state.dfa_state, frozenset(true))
+        history = state.history
+        if q != state.dfa_state:
+            transition = DfaTransition(
+                stamp_s=stamp_s, source=state.dfa_state, target=q, true_atoms=tuple(true)
+            )
+            history = (*history, transition)
+        return replace(
+            state,
+            dfa_state=q,
+            status=self.status_of(q),
+            true_atoms=tuple(true),
+            stay_s=stay,
+            history=history,
+            steps=state.steps + 1,
+            stamp_s=stamp_s,
+        )
+
+    def dwell_progress_s(self, state: MonitorState) -> dict[str, float]:
+        """Per atom, the time spent so far towards its dwell (capped at the dwell)."""
+        return {
+            atom: min(state.stay_s.get(atom, 0.0), prop.dwell_s)
+            for atom, prop in self.propositions.items()
+        }
+
+    def to_msg(self, state: MonitorState, header: Header) -> MissionState:
+        """The ``mission/state`` message."""
+        return MissionState(
+            header=header,
+            mission_name=self.name,
+            dfa_state=state.dfa_state,
+            status=state.status,
+            true_atoms=state.true_atoms,
+            dwell_progress_s=self.dwell_progress_s(state),
+            history=state.history,
+        )
+
+
+class MissionMonitor:
+    """A :class:`MissionModel` with its current :class:`MonitorState` (no I/O)."""
+
+    def __init__(self, model: MissionModel, state: MonitorState | None = None) -> None:
+        self.model = model
+        self.state = state if state is not None else model.initial_state()
+
+    @classmethod
+    def from_spec(cls, spec: MissionSpec, params: MissionParams) -> MissionMonitor:
+        return cls(MissionModel.from_spec(spec, params))
+
+    def step(
+        self,
+        x_m: float,
+        y_m: float,
+        objects: Iterable[SceneObject | tuple[str, float, float]],
+        dt_s: float,
+        stamp_s: float,
+    ) -> MonitorState:
+        objs = [o if isinstance(o, SceneObject) else SceneObject(*o) for o in objects]
+        self.state = self.model.step(self.state, x_m, y_m, objs, dt_s, stamp_s)
+        return self.state
