@@ -115,7 +115,8 @@ def related_categories(prior: RoomPrior, category: str, max_n: int) -> tuple[str
     """L_rel of ``category`` (canonical words): room types first, then objects.
 
     For a room type, the large objects common in it. For an object, the room types where
-    it is most common, then the large objects common there, most similar room profile
+    it is most common, then its host (a television's stand), then the large objects
+    common there, most similar room profile
     first, ties by asset count then name; small (pickupable) objects only fill what is
     left, since a hint should be visible from afar.
     """
@@ -133,8 +134,10 @@ def related_categories(prior: RoomPrior, category: str, max_n: int) -> tuple[str
         c for c in prior.scores if c != category and any(prior.profile(c)[i] == 2 for i in indices)
     ]
     objects = _rank(prior, candidates, key_profile=profile, exclude=category)
-    exclude = {category, HOSTED_ON.get(category, category)}
-    return tuple([*rooms, *(o for o in objects if o not in exclude)][:max_n])
+    host = HOSTED_ON.get(category)
+    if host is not None:
+        objects = [host, *(o for o in objects if o != host)]
+    return tuple([*rooms, *objects][:max_n])
 
 
 def _rank(

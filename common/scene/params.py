@@ -36,6 +36,11 @@ class PerceptionParams(BaseModel):
     room_cluster_radius_m: float = Field(default=3.0, gt=0)
     #: An object belongs to the room with most keyframes within this distance [m].
     object_room_radius_m: float = Field(default=2.5, gt=0)
+    #: Beyond the paper, against the VLM's room confusions: a room is published once it
+    #: has this many keyframes and holds this share of the keyframes around its centre
+    #: (1 and 0 give the paper's rule).
+    min_room_keyframes: int = Field(default=2, ge=1)
+    min_room_share: float = Field(default=0.25, ge=0, le=1)
     #: Depth values outside [min, max] are not measurements (no return, self-occlusion) [m].
     depth_min_m: float = Field(default=0.1, ge=0)
     depth_max_m: float = Field(default=10.0, gt=0)

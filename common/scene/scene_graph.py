@@ -1,0 +1,173 @@
+"""The semantic layers of the scene graph S_k = (M_k, O_k, H_k) (paper §IV-A).
+
+:class:`SceneGraphBuilder` holds the object layer O_k (prototypes, :mod:`fusion`), the
+room layer H_k (:mod:`rooms`) and the related categories L_rel, and folds each analysed
+keyframe into them: labels are matched to canonical categories (:mod:`labels`),
+detections below the confidence threshold dropped, the rest projected with the depth at
+their box (:mod:`projection`) and fused; the keyframe's room type becomes a room sample;
+each prototype's room is the one with most samples near it. No I/O: the node feeds it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
+
+import numpy as np
+import numpy.typing as npt
+
+from common.msgs import CameraIntrinsics, Header, ObjectNode, Pose2D, RoomNode, SceneGraph
+from common.scene.detections import FrameAnalysis
+from common.scene.fusion import Observation, Prototype, fuse
+from common.scene.labels import ROOM_TYPES, LabelMatcher, match_room_type
+from common.scene.params import PerceptionParams
+from common.scene.projection import box_depth_m, project_box
+from common.scene.rooms import RoomCluster, RoomSample, add_sample, room_of
+
+#: Room types that are not an answer (the VLM could not tell).
+UNKNOWN_ROOMS = frozenset({"", "unknown", "none", "unclear", "n/a", "other"})
+
+
+@dataclass(frozen=True)
+class KeyframeOutcome:
+    """What one keyframe did to the scene graph (counts of detections)."""
+
+    fused: int = 0
+    low_confidence: int = 0
+    no_depth: int = 0
+    room_type: str = ""
+
+
+class SceneGraphBuilder:
+    """Accumulates keyframes into object prototypes and rooms (see the module docstring).
+
+    ``vocabulary`` is the canonical category set labels are matched to (house categories
+    and the mission's); ``revision`` increases whenever the graph changes.
+    """
+
+    def __init__(self, params: PerceptionParams, vocabulary: Iterable[str] = ()) -> None:
+        self.params = params
+        self.matcher = LabelMatcher([*vocabulary])
+        self.prototypes: tuple[Prototype, ...] = ()
+        self.rooms: tuple[RoomCluster, ...] = ()
+        self.related: dict[str, tuple[str, ...]] = {}
+        self.revision = 0
+        self._next_object_id = 0
+        self._next_room_id = 0
+
+    def canonical_related(self, labels: Iterable[str]) -> tuple[str, ...]:
+        """L_rel labels as canonical room types or categories, duplicates dropped."""
+        out: list[str] = []
+        for label in labels:
+            room = match_room_type(label)
+            name = room if room in ROOM_TYPES else self.matcher.canonical(label)
+            if name and name not in out:
+                out.append(name)
+        return tuple(out)
+
+    def set_related(self, category: str, labels: Iterable[str]) -> None:
+        """Record L_rel of mission category ``category``."""
+        related = self.canonical_related(labels)
+        if self.related.get(category) != related:
+            self.related[category] = related
+            self.revision += 1
+
+    def add_keyframe(
+        self,
+        pose: Pose2D,
+        analysis: FrameAnalysis,
+        depth_m: npt.NDArray[np.floating],
+        intrinsics: CameraIntrinsics,
+    ) -> KeyframeOutcome:
+        """Fold one analysed keyframe (taken at ``pose``) into the graph."""
+        p = self.params
+        fused = low = no_depth = 0
+        for det in analysis.detections:
+            if det.confidence < p.min_confidence:
+                low += 1
+                continue
+            z = box_depth_m(
+                depth_m,
+                det.box_px,
+                intrinsics,
+                p.depth_min_m,
+                p.depth_max_m,
+                p.depth_box_inner_fraction,
+            )
+            if z is None:
+                no_depth += 1
+                continue
+            x_m, y_m = project_box(det.box_px, z, intrinsics, pose)
+            category = self.matcher.canonical(det.label)
+            if not category:
+                continue
+            obs = Observation(category, x_m, y_m, det.confidence)
+            self.prototypes, used = fuse(
+                self.prototypes, obs, p.merge_radius_m, self._next_object_id
+            )
+            if used == self._next_object_id:
+                self._next_object_id += 1
+            fused += 1
+        room_type = match_room_type(analysis.room_type)
+        if room_type not in UNKNOWN_ROOMS:
+            sample = RoomSample(room_type, pose.x_m, pose.y_m)
+            self.rooms, self._next_room_id = add_sample(
+                self.rooms, sample, p.room_cluster_radius_m, self._next_room_id
+            )
+        self._assign_rooms()
+        if fused or room_type not in UNKNOWN_ROOMS:
+            self.revision += 1
+        return KeyframeOutcome(fused, low, no_depth, room_type)
+
+    def _assign_rooms(self) -> None:
+        rooms = self.published_rooms()
+        self.prototypes = tuple(
+            replace(o, room_id=room_of(rooms, o.x_m, o.y_m, self.params.object_room_radius_m))
+            for o in self.prototypes
+        )
+
+    def published_rooms(self) -> tuple[RoomCluster, ...]:
+        """The rooms believed: at least ``min_room_keyframes`` samples, and at least
+        ``min_room_share`` of all samples within the cluster radius of their centre (a
+        room type the VLM gave a few frames amid another room's is a confusion)."""
+        p = self.params
+        samples = [s for r in self.rooms for s in r.samples]
+        out: list[RoomCluster] = []
+        for room in self.rooms:
+            if len(room.samples) < p.min_room_keyframes:
+                continue
+            cx, cy = room.centre
+            near = sum(
+                1 for s in samples if math.hypot(s.x_m - cx, s.y_m - cy) <= p.room_cluster_radius_m
+            )
+            if len(room.samples) >= p.min_room_share * near:
+                out.append(room)
+        return tuple(out)
+
+    def to_message(self, header: Header) -> SceneGraph:
+        """The graph as a wire message."""
+        objects = tuple(
+            ObjectNode(
+                object_id=o.object_id,
+                category=o.category,
+                x_m=o.x_m,
+                y_m=o.y_m,
+                confidence=min(1.0, max(0.0, o.confidence)),
+                times_seen=o.times_seen,
+                room_id=o.room_id,
+            )
+            for o in self.prototypes
+        )
+        rooms = tuple(
+            RoomNode(
+                room_id=r.room_id,
+                room_type=r.room_type,
+                x_m=r.centre[0],
+                y_m=r.centre[1],
+                extent_m=r.extent_m,
+                n_keyframes=len(r.samples),
+            )
+            for r in self.published_rooms()
+        )
+        return SceneGraph(header=header, objects=objects, rooms=rooms, related=dict(self.related))

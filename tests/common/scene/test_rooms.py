@@ -1,0 +1,61 @@
+"""Room clustering: same-type keyframes within 3 m; objects to the room with most samples."""
+
+from __future__ import annotations
+
+import pytest
+
+from common.scene.rooms import RoomCluster, RoomSample, add_sample, room_of
+
+
+def _cluster(samples: list[RoomSample]) -> tuple[RoomCluster, ...]:
+    rooms: tuple[RoomCluster, ...] = ()
+    next_id = 0
+    for s in samples:
+        rooms, next_id = add_sample(rooms, s, 3.0, next_id)
+    return rooms
+
+
+def test_same_type_within_radius_is_one_room() -> None:
+    rooms = _cluster([RoomSample("kitchen", x, 0.0) for x in (0.0, 0.5, 1.0, 1.5)])
+    (kitchen,) = rooms
+    assert kitchen.centre == pytest.approx((0.75, 0.0))
+    assert kitchen.extent_m == pytest.approx(0.75)
+
+
+def test_other_type_or_far_is_another_room() -> None:
+    rooms = _cluster(
+        [
+            RoomSample("kitchen", 0.0, 0.0),
+            RoomSample("bedroom", 0.5, 0.0),
+            RoomSample("kitchen", 7.0, 0.0),
+        ]
+    )
+    assert [(r.room_id, r.room_type, len(r.samples)) for r in rooms] == [
+        (0, "kitchen", 1),
+        (1, "bedroom", 1),
+        (2, "kitchen", 1),
+    ]
+
+
+def test_clusters_merge_when_their_centres_come_close() -> None:
+    rooms = _cluster([RoomSample("kitchen", 0.0, 0.0), RoomSample("kitchen", 3.5, 0.0)])
+    assert len(rooms) == 2
+    rooms, _ = add_sample(rooms, RoomSample("kitchen", 2.9, 0.0), 3.0, 2)
+    rooms, _ = add_sample(rooms, RoomSample("kitchen", 1.0, 0.0), 3.0, 2)
+    assert len(rooms) == 1
+    assert rooms[0].room_id == 0 and len(rooms[0].samples) == 4
+
+
+def test_object_goes_to_room_with_most_samples_nearby() -> None:
+    rooms = _cluster(
+        [
+            RoomSample("kitchen", 0.0, 0.0),
+            RoomSample("kitchen", 0.3, 0.0),
+            RoomSample("living room", 2.0, 0.0),
+            RoomSample("living room", 2.2, 0.0),
+            RoomSample("living room", 2.4, 0.0),
+        ]
+    )
+    assert room_of(rooms, 0.0, 0.0, 2.5) == 1  # 2 kitchen vs 3 living-room samples in range
+    assert room_of(rooms, -1.0, 0.0, 2.5) == 0  # only kitchen samples in range
+    assert room_of(rooms, 50.0, 0.0, 2.5) is None
