@@ -159,7 +159,7 @@ def ping_pong(sizes: list[int], n: int) -> list[dict[str, Any]]:
             row["ratio_median"] = row["bus_median_us"] / row["raw_median_us"]
             rows.append(row)
     finally:
-        router.close()
+        router.close()  # type: ignore[no-untyped-call]
     return rows
 
 

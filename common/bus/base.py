@@ -39,7 +39,8 @@ class Subscription(Protocol):
     counted in ``dropped``), the inbox for large messages such as maps and images.
     """
 
-    dropped: int
+    @property
+    def dropped(self) -> int: ...
 
     def __aiter__(self) -> AsyncIterator[Sample]: ...
 

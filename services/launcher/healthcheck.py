@@ -27,26 +27,28 @@ async def check(name: str, settings: Settings, bus: Bus | None = None) -> bool:
             return response.status_code == 200
         except httpx.HTTPError:
             return False
-    own = bus is None
+    if bus is not None:
+        return await _alive(bus, name, settings)
     try:
-        if bus is None:
-            bus = await open_bus(settings.bus.model_copy(update={"connect_timeout_s": 2.0}))
+        own: Bus = await open_bus(settings.bus.model_copy(update={"connect_timeout_s": 2.0}))
     except BusError:
         return False
     try:
-        if name == "router":
-            return True
-        watch = await bus.watch_liveliness(keys.liveliness(settings.robot_id, name))
-        try:
-            event = await asyncio.wait_for(watch.__anext__(), 1.0)
-            return event.alive
-        except (TimeoutError, StopAsyncIteration):
-            return False
-        finally:
-            await watch.close()
+        return name == "router" or await _alive(own, name, settings)
     finally:
-        if own:
-            await bus.close()
+        await own.close()
+
+
+async def _alive(bus: Bus, name: str, settings: Settings) -> bool:
+    """Whether the liveliness token of ``name`` is up."""
+    watch = await bus.watch_liveliness(keys.liveliness(settings.robot_id, name))
+    try:
+        event = await asyncio.wait_for(watch.__anext__(), 1.0)
+        return bool(event.alive)
+    except (TimeoutError, StopAsyncIteration):
+        return False
+    finally:
+        await watch.close()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from common import codec, keys
-from common.bus.base import Bus, Sample
+from common.bus.base import Bus, Subscription
 from common.bus.zenoh_bus import open_bus
 from common.codec import DecodeError
 from common.msgs import EpisodeSummary, Health
@@ -286,24 +286,23 @@ class Launcher:
 
     # --------------------------------------------------------------------- bus
     async def _open_bus(self, settings: Settings) -> None:
-        self._bus = await open_bus(settings.bus)
-        episode = self._bus.subscribe(keys.episode(self.args.robot))
-        health = self._bus.subscribe(keys.health(self.args.robot, "*"))
+        bus = await open_bus(settings.bus)
+        self._bus = bus
+        episode = bus.subscribe(keys.episode(self.args.robot))
+        health = bus.subscribe(keys.health(self.args.robot, "*"))
         self._tasks.append(asyncio.create_task(self._on_episode(episode)))
         self._tasks.append(asyncio.create_task(self._on_health(health)))
 
-    async def _on_episode(self, sub: object) -> None:
-        async for sample in sub:  # type: ignore[attr-defined]
-            assert isinstance(sample, Sample)
+    async def _on_episode(self, sub: Subscription) -> None:
+        async for sample in sub:
             try:
                 self.summary = codec.decode(sample.payload, EpisodeSummary)
             except DecodeError:
                 continue
             self._event.set()
 
-    async def _on_health(self, sub: object) -> None:
-        async for sample in sub:  # type: ignore[attr-defined]
-            assert isinstance(sample, Sample)
+    async def _on_health(self, sub: Subscription) -> None:
+        async for sample in sub:
             with contextlib.suppress(DecodeError):
                 msg = codec.decode(sample.payload, Health)
                 self.health[msg.service] = msg
@@ -407,6 +406,7 @@ class Launcher:
                 f"  distance    {s.distance_m:.2f} m",
                 f"  coverage    {100 * s.coverage:.1f} % of the free space",
                 f"  collisions  {s.collisions}",
+                f"  trajectory  {s.trajectory_sha256}",
             ]
         else:
             lines.append("  outcome     no episode summary (the run did not finish)")
