@@ -10,10 +10,10 @@ complete (the rejecting sink, when there is one, is a state).
 
 from __future__ import annotations
 
-from collections.abc import Collection, Iterable, Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-from common.msgs import DfaEdge, DfaMsg, Header
+from common.msgs import AtomSpec, DfaEdge, DfaMsg, Header
 
 Symbol = frozenset[str]
 StateId = int
@@ -121,8 +121,14 @@ def accepts(dfa: Dfa, trace: Sequence[Collection[str]]) -> bool:
     return run(dfa, trace) in dfa.accepting
 
 
-def dfa_to_msg(dfa: Dfa, header: Header, mission_name: str) -> DfaMsg:
-    """The wire form of the automaton, ``mission/dfa``."""
+def dfa_to_msg(
+    dfa: Dfa,
+    header: Header,
+    mission_name: str,
+    atom_specs: Mapping[str, AtomSpec] | None = None,
+) -> DfaMsg:
+    """The wire form of the automaton, ``mission/dfa``; ``atom_specs`` should carry the
+    effective dwell of each atom (:func:`common.ltlf.mission_file.effective_atoms`)."""
     edges = tuple(
         DfaEdge(source=q, target=e.target, cubes=e.cubes)
         for q, out in enumerate(dfa.edges)
@@ -132,6 +138,7 @@ def dfa_to_msg(dfa: Dfa, header: Header, mission_name: str) -> DfaMsg:
         header=header,
         mission_name=mission_name,
         atoms=dfa.atoms,
+        atom_specs=dict(atom_specs or {}),
         n_states=dfa.n_states,
         initial=dfa.initial,
         accepting=tuple(sorted(dfa.accepting)),

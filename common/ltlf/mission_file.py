@@ -257,6 +257,12 @@ def atom_dwell_s(spec: MissionSpec, tau_visit_s: float) -> dict[str, float]:
     return out
 
 
+def effective_atoms(spec: MissionSpec, tau_visit_s: float) -> dict[str, AtomSpec]:
+    """The spec's atoms with the dwell of :func:`atom_dwell_s` filled in (``DfaMsg``)."""
+    dwell = atom_dwell_s(spec, tau_visit_s)
+    return {atom: AtomSpec(object=a.object, dwell_s=dwell[atom]) for atom, a in spec.atoms.items()}
+
+
 def one_object_symbols(
     spec: MissionSpec, dwell_s: Mapping[str, float]
 ) -> tuple[frozenset[str], ...]:

@@ -1,0 +1,203 @@
+"""mission: tracks the LTLf mission on the robot's belief (paper §IV-B, §V "Mission
+monitoring"), publishes ``mission/dfa`` and ``mission/state``, answers ``mission/set``.
+
+Each tick the monitor (:mod:`services.mission.monitor`) steps once with the latest pose
+and the latest scene graph; ``mission/state`` goes out every tick, ``mission/dfa`` on the
+first tick and after every change of mission.
+
+**Persistence.** With ``settings.mission.state_dir`` set, the mission and the monitor
+state are written to ``<state_dir>/mission_<robot>.json`` (atomically) after every tick
+that changed them and after ``mission/set``. On start the service resumes from that
+file when it was written by a service started with the same mission, so a restarted
+process continues where it was, with its history (a mission set at run time included).
+If the first tick is earlier than the last one persisted, the clock was restarted: it
+is a new episode, and the service starts afresh.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from common import keys
+from common.bus.service import Input, RequestHandler, TickContext
+from common.codec import DecodeError, decode, encode
+from common.ltlf.dfa import dfa_to_msg
+from common.ltlf.mission_file import effective_atoms, load_mission, parse_placeholders
+from common.ltlf.parser import LtlfSyntaxError
+from common.msgs import (
+    Ack,
+    MissionSpec,
+    Pose2D,
+    PoseStamped,
+    SceneGraph,
+    SetMissionRequest,
+)
+from common.settings import Settings
+from services.mission.monitor import MissionModel, MissionMonitor, MonitorState, SceneObject
+
+log = logging.getLogger("coexplore.mission")
+
+DEFAULT_MISSION = Path(__file__).resolve().parents[2] / "missions" / "find_fridge.yaml"
+_STATE_FORMAT = 1
+
+
+class MissionService:
+    """The mission process: a thin shell around :class:`MissionMonitor`."""
+
+    name = "mission"
+    period_ticks = 1
+
+    def __init__(self, settings: Settings, spec: MissionSpec) -> None:
+        self.settings = settings
+        self.robot = r = settings.robot_id
+        self.inputs: Sequence[Input] = (
+            Input(keys.pose(r), PoseStamped, producer="sim_bridge"),
+            Input(keys.scene_graph(r), SceneGraph, producer="perception", keep_last=1),
+        )
+        self.initial_spec = spec
+        state_dir = settings.mission.state_dir
+        self.state_path = Path(state_dir) / f"mission_{r}.json" if state_dir else None
+        self.spec = spec
+        self.monitor = MissionMonitor.from_spec(spec, settings.mission)
+        self.resumed = False
+        self._resume()
+        self.pose: Pose2D | None = None
+        self.objects: list[SceneObject] = []
+        self._publish_dfa = True
+        self._first_tick = True
+        self._persisted: dict[str, Any] | None = None
+
+    # -- persistence ---------------------------------------------------------------
+
+    def _resume(self) -> None:
+        if self.state_path is None or not self.state_path.exists():
+            return
+        try:
+            data = json.loads(self.state_path.read_text(encoding="utf-8"))
+            if data.get("format") != _STATE_FORMAT:
+                raise ValueError(f"format {data.get('format')!r}")
+            initial = MissionSpec.model_validate(data["initial_spec"])
+            if initial != self.initial_spec:
+                log.info("%s holds another mission; starting afresh", self.state_path)
+                return
+            spec = MissionSpec.model_validate(data["spec"])
+            monitor = MissionMonitor(
+                MissionModel.from_spec(spec, self.settings.mission),
+                MonitorState.from_dict(data["monitor"]),
+            )
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            log.warning("cannot resume from %s (%s); starting afresh", self.state_path, exc)
+            return
+        self.spec, self.monitor, self.resumed = spec, monitor, True
+        log.info(
+            "resumed mission %r in state %d (%s) after %d steps",
+            spec.name,
+            monitor.state.dfa_state,
+            monitor.state.status,
+            monitor.state.steps,
+        )
+
+    def _snapshot(self) -> dict[str, Any]:
+        return {
+            "format": _STATE_FORMAT,
+            "robot_id": self.robot,
+            "initial_spec": self.initial_spec.model_dump(mode="json"),
+            "spec": self.spec.model_dump(mode="json"),
+            "monitor": self.monitor.state.to_dict(),
+        }
+
+    def _persist(self) -> None:
+        if self.state_path is None:
+            return
+        snapshot = self._snapshot()
+        if snapshot == self._persisted:
+            return
+        self.state_path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.state_path.with_name(self.state_path.name + ".tmp")
+        tmp.write_text(json.dumps(snapshot), encoding="utf-8")
+        os.replace(tmp, self.state_path)
+        self._persisted = snapshot
+
+    # -- mission/set ---------------------------------------------------------------
+
+    def queryables(self) -> dict[str, RequestHandler]:
+        return {keys.mission_set(self.robot): self._handle_set}
+
+    async def _handle_set(self, payload: bytes) -> bytes:
+        try:
+            request = decode(payload, SetMissionRequest)
+        except DecodeError as exc:
+            return encode(Ack(ok=False, detail=f"bad request: {exc}"))
+        return encode(self.set_mission(request.spec))
+
+    def set_mission(self, spec: MissionSpec) -> Ack:
+        """Replace the mission; the monitor restarts from the new automaton's q0."""
+        try:
+            monitor = MissionMonitor.from_spec(spec, self.settings.mission)
+        except (LtlfSyntaxError, ValueError) as exc:
+            return Ack(ok=False, detail=f"mission {spec.name!r} rejected: {exc}")
+        self.spec, self.monitor = spec, monitor
+        self._publish_dfa = True
+        self._persist()
+        dfa = monitor.model.dfa
+        return Ack(ok=True, detail=f"mission {spec.name!r}: {dfa.n_states} states")
+
+    # -- ticks -----------------------------------------------------------------------
+
+    async def on_tick(self, ctx: TickContext) -> None:
+        if self._first_tick:
+            self._first_tick = False
+            last = self.monitor.state.stamp_s
+            if self.resumed and last is not None and ctx.stamp_s < last:
+                log.info("clock restarted (%.2f s < %.2f s): new episode", ctx.stamp_s, last)
+                self.spec = self.initial_spec
+                self.monitor = MissionMonitor.from_spec(self.spec, self.settings.mission)
+                self.resumed = False
+        poses = ctx.inbox.get(keys.pose(self.robot), [])
+        if poses:
+            latest = poses[-1]
+            assert isinstance(latest, PoseStamped)
+            self.pose = latest.pose
+        scene = ctx.latest(keys.scene_graph(self.robot))
+        if isinstance(scene, SceneGraph):
+            self.objects = [SceneObject(o.category, o.x_m, o.y_m) for o in scene.objects]
+        if self.pose is not None:
+            self.monitor.step(self.pose.x_m, self.pose.y_m, self.objects, ctx.dt_s, ctx.stamp_s)
+        model = self.monitor.model
+        if self._publish_dfa:
+            key = keys.mission_dfa(self.robot)
+            atoms = effective_atoms(self.spec, self.settings.mission.tau_visit_s)
+            ctx.publish(key, dfa_to_msg(model.dfa, ctx.header(key), self.spec.name, atoms))
+            self._publish_dfa = False
+        key = keys.mission_state(self.robot)
+        ctx.publish(key, model.to_msg(self.monitor.state, ctx.header(key)))
+        self._persist()
+
+    def health_detail(self) -> tuple[str, str]:
+        s = self.monitor.state
+        return ("ok", f"{self.spec.name}: q={s.dfa_state} {s.status} after {s.steps} steps")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--mission",
+        default=str(DEFAULT_MISSION),
+        help="mission file (YAML, see missions/); default missions/find_fridge.yaml",
+    )
+    parser.add_argument(
+        "--placeholders",
+        default="",
+        help="values of a mission family's placeholders, e.g. a=fridge,b=bed",
+    )
+
+
+def build(settings: Settings, args: argparse.Namespace) -> MissionService:
+    """The service for ``--mission`` (errors: MissionFileError with the file position)."""
+    spec = load_mission(args.mission, parse_placeholders(args.placeholders or ""))
+    return MissionService(settings, spec)
