@@ -47,6 +47,9 @@ class PerceptionParams(BaseModel):
     #: Fraction of the box (centred, per side) whose depth values are used: the median of
     #: the inner part of a box is less often the wall behind a thin object.
     depth_box_inner_fraction: float = Field(default=1.0, gt=0, le=1)
+    #: ProcTHOR placement annotations whose object types are the canonical vocabulary
+    #: labels are matched to; empty: the copy in common/world/data/, else shared data.
+    vocabulary_path: str = ""
     #: Times the related categories L_rel of a mission category are asked for before
     #: giving up on it (each keyframe tick retries one more time).
     related_attempts: int = Field(default=3, ge=1)

@@ -1,0 +1,247 @@
+"""Perception: camera keyframes -> VLM -> scene graph (paper §IV-A, §V "Semantic layers").
+
+Each tick: the newest camera frame is a keyframe if the robot moved 0.15 m or turned 10°
+since the last one (at most every 0.3 s); a keyframe goes to the VLM and the call is
+awaited within the tick (lockstep waits for it, so a run is reproducible whatever the
+server's speed); the answer is fused into the scene graph, which is published every tick
+on ``scene/graph`` and answered on ``scene/snapshot``. Before the first keyframe the VLM
+is asked for the related categories L_rel of each mission category. A failing VLM
+degrades perception (frames dropped and counted, health ``degraded``), never the mission.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+import time
+from collections import Counter
+from collections.abc import Iterable, Sequence
+
+from common import codec, keys
+from common.bus.service import Input, RequestHandler, TickContext
+from common.codec import DecodeError
+from common.msgs import CameraFrame, Header, PoseStamped, SceneGraph, SnapshotRequest
+from common.scene.cooccurrence import find_annotations, load_room_prior
+from common.scene.keyframes import Viewpoint, is_keyframe
+from common.scene.labels import ROOM_TYPES
+from common.scene.params import VlmParams
+from common.scene.scene_graph import SceneGraphBuilder
+from common.settings import Settings
+from services.perception.vlm_client import VlmClient
+
+log = logging.getLogger(__name__)
+
+#: Client counters mirrored into the service's health counters.
+_MIRRORED = (
+    "frames_sent",
+    "frames_dropped",
+    "vlm_errors",
+    "malformed",
+    "repaired",
+    "timeouts",
+    "retries",
+    "breaker_rejected",
+    "related_failed",
+    "items_dropped",
+)
+
+
+def house_vocabulary(annotations_path: str = "") -> tuple[str, ...]:
+    """The canonical categories of the houses (ProcTHOR's object types), if available."""
+    try:
+        prior = load_room_prior(find_annotations(annotations_path))
+    except (FileNotFoundError, OSError, ValueError, KeyError) as exc:
+        log.warning("no house vocabulary (%s): labels matched by synonyms only", exc)
+        return ()
+    return prior.categories
+
+
+class PerceptionService:
+    """The perception service (see the module docstring)."""
+
+    name = "perception"
+    period_ticks = 1
+
+    def __init__(
+        self,
+        settings: Settings,
+        mission_categories: Sequence[str],
+        vlm_client: VlmClient,
+        vocabulary: Iterable[str] | None = None,
+    ) -> None:
+        self.settings = settings
+        self.robot = settings.robot_id
+        self.mission_categories = tuple(
+            dict.fromkeys(c.strip().lower() for c in mission_categories)
+        )
+        self.client = vlm_client
+        if settings.clock.mode == "lockstep":
+            # the breaker's clock: simulation time keeps a run with a failing server
+            # reproducible
+            self.client.clock = lambda: self._stamp_s
+        words = (
+            house_vocabulary(settings.perception.vocabulary_path)
+            if vocabulary is None
+            else tuple(vocabulary)
+        )
+        self.builder = SceneGraphBuilder(
+            settings.perception, [*words, *self.mission_categories, *ROOM_TYPES]
+        )
+        self.inputs: Sequence[Input] = (
+            Input(keys.camera(self.robot), CameraFrame, producer="sim_bridge", keep_last=1),
+            Input(keys.pose(self.robot), PoseStamped, producer="sim_bridge", keep_last=1),
+        )
+        self.counters: Counter[str] = Counter()
+        self._stamp_s = 0.0
+        self._tick = -1
+        self._last_keyframe: Viewpoint | None = None
+        self._related_tries: Counter[str] = Counter()
+        self._snapshot_seq = 0
+        self.last_pose: PoseStamped | None = None
+
+    # -- Service protocol ----------------------------------------------------------------
+    def queryables(self) -> dict[str, RequestHandler]:
+        return {keys.scene_snapshot(self.robot): self._snapshot}
+
+    def health_detail(self) -> tuple[str, str]:
+        status, detail = self.client.health()
+        missing = [c for c in self.mission_categories if c not in self.builder.related]
+        gave_up = [
+            c
+            for c in missing
+            if self._related_tries[c] >= self.settings.perception.related_attempts
+        ]
+        if gave_up:
+            extra = "no L_rel for " + ", ".join(gave_up)
+            return "degraded", f"{detail}; {extra}" if detail else extra
+        return status, detail
+
+    async def on_tick(self, ctx: TickContext) -> None:
+        self._stamp_s = ctx.stamp_s
+        self._tick = ctx.tick
+        pose = ctx.latest(keys.pose(self.robot))
+        if isinstance(pose, PoseStamped):
+            self.last_pose = pose
+        frame = ctx.latest(keys.camera(self.robot))
+        keyframe = isinstance(frame, CameraFrame) and is_keyframe(
+            self._last_keyframe, self._viewpoint(frame), self.settings.perception
+        )
+        if self._last_keyframe is None or keyframe:
+            await self._ask_related()
+        if keyframe and isinstance(frame, CameraFrame):
+            await self._handle_keyframe(frame)
+        self._mirror_counters(ctx)
+        key = keys.scene_graph(self.robot)
+        ctx.publish(key, self.builder.to_message(ctx.header(key)))
+
+    # -- steps ---------------------------------------------------------------------------
+    @staticmethod
+    def _viewpoint(frame: CameraFrame) -> Viewpoint:
+        return Viewpoint(frame.pose.x_m, frame.pose.y_m, frame.pose.yaw_rad, frame.header.stamp_s)
+
+    async def _ask_related(self) -> None:
+        limit = self.settings.perception.related_attempts
+        pending = [
+            c
+            for c in self.mission_categories
+            if c not in self.builder.related and self._related_tries[c] < limit
+        ]
+        if not pending:
+            return
+        for category in pending:
+            self._related_tries[category] += 1
+        answers = await asyncio.gather(*(self.client.related_categories(c) for c in pending))
+        for category, related in zip(pending, answers, strict=True):
+            if related is not None:
+                self.builder.set_related(category, related)
+            elif self._related_tries[category] >= limit:
+                log.warning("no related categories for %r after %d tries", category, limit)
+
+    async def _handle_keyframe(self, frame: CameraFrame) -> None:
+        k = frame.intrinsics
+        media_type = "image/png" if frame.rgb_encoding == "png" else "image/jpeg"
+        analysis = await self.client.analyze_frame(frame.rgb, k.width_px, k.height_px, media_type)
+        if analysis is None:
+            self.counters["keyframes_failed"] += 1
+            return
+        self._last_keyframe = self._viewpoint(frame)
+        self.counters["keyframes"] += 1
+        outcome = self.builder.add_keyframe(frame.pose, analysis, frame.depth_m.to_array(), k)
+        self.counters["detections_fused"] += outcome.fused
+        self.counters["detections_low_confidence"] += outcome.low_confidence
+        self.counters["detections_no_depth"] += outcome.no_depth
+
+    def _mirror_counters(self, ctx: TickContext) -> None:
+        for name in _MIRRORED:
+            ctx.counters[name] = self.client.counters[name]
+        for name, value in self.counters.items():
+            ctx.counters[name] = value
+
+    def snapshot(self) -> SceneGraph:
+        """The scene graph now (the ``scene/snapshot`` answer)."""
+        header = Header(
+            robot_id=self.robot, stamp_s=self._stamp_s, seq=self._snapshot_seq, tick=self._tick
+        )
+        self._snapshot_seq += 1
+        return self.builder.to_message(header)
+
+    async def _snapshot(self, payload: bytes) -> bytes:
+        try:
+            codec.decode(payload, SnapshotRequest)
+        except DecodeError as exc:
+            log.info("scene snapshot request not understood (%s): answering anyway", exc)
+        return codec.encode(self.snapshot())
+
+
+# -- process entry (the lead's __main__ calls these) ------------------------------------------
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of the perception process."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--mission", help="mission file: its atoms' objects are the categories")
+    group.add_argument("--categories", help="comma-separated mission categories (fridge,bed)")
+    parser.add_argument("--placeholders", help="a family file's categories: a=fridge,b=bed")
+    parser.add_argument("--vlm-url", help="OpenAI-compatible base URL, up to /v1")
+    parser.add_argument("--vlm-model", help="model name to request")
+    parser.add_argument(
+        "--box-mode",
+        choices=("pixels", "norm1000"),
+        help="box convention of the model (Qwen2.5-VL pixels, Qwen3-VL 0-1000)",
+    )
+    parser.add_argument(
+        "--server",
+        choices=("openai", "vllm", "llamacpp", "ollama", "sglang"),
+        help="structured-output dialect of the server",
+    )
+
+
+def mission_categories(args: argparse.Namespace) -> tuple[str, ...]:
+    """The object categories of ``--mission`` (placeholders must be filled) or ``--categories``."""
+    path = getattr(args, "mission", None)
+    if path:
+        from common.ltlf.mission_file import load_mission, parse_placeholders
+
+        filled = getattr(args, "placeholders", None)
+        spec = load_mission(path, parse_placeholders(filled) if filled else None)
+        return tuple(dict.fromkeys(atom.object for atom in spec.atoms.values()))
+    text = getattr(args, "categories", None) or ""
+    return tuple(dict.fromkeys(c.strip() for c in text.split(",") if c.strip()))
+
+
+def vlm_params(settings: Settings, args: argparse.Namespace) -> VlmParams:
+    """``settings.vlm`` with the command-line overrides."""
+    overrides = {
+        "url": getattr(args, "vlm_url", None),
+        "model": getattr(args, "vlm_model", None),
+        "box_mode": getattr(args, "box_mode", None),
+        "server": getattr(args, "server", None),
+    }
+    base = settings.vlm.model_dump()
+    base.update({k: v for k, v in overrides.items() if v is not None})
+    return VlmParams.model_validate(base)
+
+
+def build(settings: Settings, args: argparse.Namespace) -> PerceptionService:
+    """The perception service for ``python -m services.perception``."""
+    client = VlmClient(vlm_params(settings, args), clock=time.monotonic)
+    return PerceptionService(settings, mission_categories(args), client)
