@@ -123,6 +123,8 @@ class VlmClient:
         self.breaker = CircuitBreaker(params.breaker_failures, params.breaker_reset_s)
         self.counters: Counter[str] = Counter()
         self.last_error = ""
+        #: The assistant text of the last answer received (for diagnostics).
+        self.last_content = ""
         self._related: dict[str, tuple[str, ...]] = {}
 
     async def aclose(self) -> None:
@@ -229,6 +231,7 @@ class VlmClient:
             self.breaker.abandon()
             raise
         content = message_content(response)
+        self.last_content = content
         self.breaker.success()
         return content
 
