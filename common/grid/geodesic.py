@@ -65,6 +65,8 @@ LabelArray = npt.NDArray[np.int32]
 _SQRT2 = math.sqrt(2.0)
 #: The 8 neighbour offsets in row-major order, so CSR column indices come out sorted.
 _OFFSETS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+#: The forward half of the neighbourhood (each undirected edge once): E, SW, S, SE.
+_FORWARD = (4, 5, 6, 7)
 
 
 @dataclass(frozen=True)
@@ -73,7 +75,8 @@ class GridGraph:
 
     ``label[r, c]`` > 0 marks a node and its connected component (0: no node);
     ``node_of[r, c]`` is the node of cell (r, c) or -1; ``rc[n]`` the cell of node n;
-    ``csr`` holds the directed edges both ways (weights in metres).
+    ``csr`` holds the directed edges both ways (weights in metres); ``forward`` each
+    undirected edge once.
     """
 
     info: GridInfo
@@ -81,6 +84,10 @@ class GridGraph:
     node_of: npt.NDArray[np.int32]
     rc: IntArray
     csr: csr_matrix
+    #: Neighbour node in each forward direction (-1: no edge), shape (n, 4), and the
+    #: weights [m] of those directions.
+    forward: npt.NDArray[np.int32]
+    forward_w: FloatArray
 
     @property
     def n_nodes(self) -> int:
@@ -146,40 +153,97 @@ def components(mask: BoolArray) -> tuple[LabelArray, int]:
     return labels.astype(np.int32, copy=False), int(n)
 
 
-def grid_graph(label: LabelArray, info: GridInfo) -> GridGraph:
-    """The graph of the cells with ``label > 0``: 8-connected between equal labels, a
-    diagonal only if both orthogonal cells carry the same label."""
+def grid_graph(
+    label: LabelArray,
+    info: GridInfo,
+    h_edge: BoolArray | None = None,
+    v_edge: BoolArray | None = None,
+) -> GridGraph:
+    """The graph of the cells with ``label > 0``, 8-connected between equal labels.
+
+    ``h_edge[r, c]`` (shape (rows, cols-1)) allows the edge (r, c)-(r, c+1) and
+    ``v_edge[r, c]`` (shape (rows-1, cols)) the edge (r, c)-(r+1, c) (default: all); a
+    diagonal needs the four orthogonal edges around it (no corner cutting).
+    """
     rows, cols = label.shape
     res = info.resolution_m
-    node_of = np.full((rows, cols), -1, dtype=np.int32)
-    rr, cc = np.nonzero(label > 0)
-    n = rr.size
-    node_of[rr, cc] = np.arange(n, dtype=np.int32)
-    pad_node = np.full((rows + 2, cols + 2), -1, dtype=np.int32)
-    pad_node[1:-1, 1:-1] = node_of
-    pad_lab = np.zeros((rows + 2, cols + 2), dtype=np.int32)
+    w = cols + 2
+    pad_lab = np.zeros((rows + 2, w), dtype=np.int32)
     pad_lab[1:-1, 1:-1] = label
-    pr, pc = rr + 1, cc + 1
-    own = label[rr, cc]
+    flat_lab = pad_lab.reshape(-1)
+    base = np.flatnonzero(flat_lab > 0)  # padded flat index of every node, row-major
+    n = base.size
+    pad_node = np.full((rows + 2) * w, -1, dtype=np.int32)
+    pad_node[base] = np.arange(n, dtype=np.int32)
+    # hp[i]: edge from padded cell i to i+1; vp[i]: edge from i to i+w.
+    hp = np.zeros((rows + 2) * w, dtype=bool)
+    vp = np.zeros((rows + 2) * w, dtype=bool)
+    hp[base] = flat_lab[base + 1] == flat_lab[base]
+    vp[base] = flat_lab[base + w] == flat_lab[base]
+    if h_edge is not None:
+        hp2 = hp.reshape(rows + 2, w)
+        hp2[1:-1, 1:-2] &= h_edge
+    if v_edge is not None:
+        vp2 = vp.reshape(rows + 2, w)
+        vp2[1:-2, 1:-1] &= v_edge
+
+    def horiz(dr: int, dc: int) -> BoolArray:
+        """Edge from (r+dr, c) to (r+dr, c+dc)."""
+        return np.asarray(hp[base + dr * w + min(dc, 0)])
+
+    def vert(dr: int, dc: int) -> BoolArray:
+        """Edge from (r, c+dc) to (r+dr, c+dc)."""
+        return np.asarray(vp[base + min(dr, 0) * w + dc])
+
     neigh = np.empty((n, 8), dtype=np.int32)
-    same = np.empty((n, 8), dtype=bool)
+    ok = np.empty((n, 8), dtype=bool)
     for k, (dr, dc) in enumerate(_OFFSETS):
-        neigh[:, k] = pad_node[pr + dr, pc + dc]
-        same[:, k] = pad_lab[pr + dr, pc + dc] == own
-    for k, (dr, dc) in enumerate(_OFFSETS):
-        if dr and dc:
-            same[:, k] &= same[:, _OFFSETS.index((dr, 0))] & same[:, _OFFSETS.index((0, dc))]
+        neigh[:, k] = pad_node[base + dr * w + dc]
+        if dr == 0:
+            ok[:, k] = horiz(0, dc)
+        elif dc == 0:
+            ok[:, k] = vert(dr, 0)
+        else:
+            ok[:, k] = vert(dr, 0) & horiz(dr, dc) & horiz(0, dc) & vert(dr, dc)
     weights = np.array([res * _SQRT2 if dr and dc else res for dr, dc in _OFFSETS])
-    counts = same.sum(axis=1)
+    counts = ok.sum(axis=1)
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
-    indices = neigh[same]
-    data = np.broadcast_to(weights, (n, 8))[same]
+    indices = neigh[ok]
+    data = np.broadcast_to(weights, (n, 8))[ok]
     csr = csr_matrix((data, indices, indptr), shape=(n, n))
     csr.has_sorted_indices = True
+    rr, cc = np.divmod(base, w)
+    rr -= 1
+    cc -= 1
+    node_of = pad_node.reshape(rows + 2, w)[1:-1, 1:-1]
+    forward = np.where(ok[:, _FORWARD], neigh[:, _FORWARD], -1)
     return GridGraph(
-        info=info, label=label, node_of=node_of, rc=np.stack([rr, cc], axis=1), csr=csr
+        info=info,
+        label=label,
+        node_of=node_of,
+        rc=np.stack([rr, cc], axis=1),
+        csr=csr,
+        forward=forward,
+        forward_w=weights[list(_FORWARD)],
     )
+
+
+def block_edges(nav: BoolArray, factor: int) -> tuple[BoolArray, BoolArray]:
+    """Which neighbouring ``factor`` blocks of ``nav`` touch through a pair of adjacent
+    navigable cells: (h_edge (cr, cc-1), v_edge (cr-1, cc))."""
+    rows, cols = nav.shape
+    f = factor
+    cr, cc = -(-rows // f), -(-cols // f)
+    padded = np.zeros((cr * f, cc * f), dtype=bool)
+    padded[:rows, :cols] = nav
+    left = padded[:, f - 1 :: f][:, : cc - 1]
+    right = padded[:, f::f][:, : cc - 1]
+    h_edge: BoolArray = np.asarray((left & right).reshape(cr, f, cc - 1).any(axis=1))
+    top = padded[f - 1 :: f, :][: cr - 1]
+    bottom = padded[f::f, :][: cr - 1]
+    v_edge: BoolArray = np.asarray((top & bottom).reshape(cr - 1, cc, f).any(axis=2))
+    return h_edge, v_edge
 
 
 def coarsen_labels(label: LabelArray, info: GridInfo, factor: int) -> tuple[LabelArray, GridInfo]:
@@ -232,7 +296,12 @@ def coarse_graph(nav: BoolArray, info: GridInfo, resolution_m: float) -> CoarseG
     factor = max(1, round(resolution_m / info.resolution_m))
     fine_label, _ = components(nav)
     label, cinfo = coarsen_labels(fine_label, info, factor)
-    return CoarseGraph(graph=grid_graph(label, cinfo), fine_label=fine_label, fine_info=info)
+    if factor > 1:
+        h_edge, v_edge = block_edges(nav, factor)
+        graph = grid_graph(label, cinfo, h_edge, v_edge)
+    else:
+        graph = grid_graph(label, cinfo)
+    return CoarseGraph(graph=graph, fine_label=fine_label, fine_info=info)
 
 
 def distances_from_node(graph: GridGraph, source: int, targets: IntArray) -> FloatArray:
@@ -296,42 +365,26 @@ def voronoi_pairwise(
     reached = src >= 0
     region[reached] = np.searchsorted(seeds, src[reached])
 
-    # Boundary edges, from the grid (the forward half of the 8-neighbourhood).
-    lab = graph.label
-    rows, cols = lab.shape
-    reg_grid = np.full((rows + 2, cols + 2), -1, dtype=np.intp)
-    dist_grid = np.zeros((rows + 2, cols + 2))
-    lab_pad = np.zeros((rows + 2, cols + 2), dtype=np.int32)
-    rr, cc = graph.rc[:, 0] + 1, graph.rc[:, 1] + 1
-    reg_grid[rr, cc] = region
-    dist_grid[rr, cc] = dist
-    lab_pad[1:-1, 1:-1] = lab
-    res = graph.info.resolution_m
+    # Boundary edges: graph edges (each once) between different regions.
     keys: list[IntArray] = []
     lengths: list[FloatArray] = []
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        a_reg = reg_grid[rr, cc]
-        b_reg = reg_grid[rr + dr, cc + dc]
-        ok = (b_reg >= 0) & (b_reg != a_reg) & (lab_pad[rr + dr, cc + dc] == lab_pad[rr, cc])
-        if dr and dc:
-            own = lab_pad[rr, cc]
-            ok &= (lab_pad[rr + dr, cc] == own) & (lab_pad[rr, cc + dc] == own)
-        if not np.any(ok):
-            continue
-        sel = np.flatnonzero(ok)
-        w = res * (_SQRT2 if dr and dc else 1.0)
-        a, b = a_reg[sel], b_reg[sel]
-        length = dist_grid[rr[sel], cc[sel]] + w + dist_grid[rr[sel] + dr, cc[sel] + dc]
-        keys.append(np.minimum(a, b) * m + np.maximum(a, b))
-        lengths.append(length)
+    for k in range(graph.forward.shape[1]):
+        v = graph.forward[:, k]
+        rv = np.where(v >= 0, region[v], -1)
+        cross = np.flatnonzero((rv != region) & (rv >= 0) & (region >= 0))
+        if cross.size:
+            a, b = region[cross], rv[cross]
+            keys.append(np.minimum(a, b) * m + np.maximum(a, b))
+            lengths.append(dist[cross] + graph.forward_w[k] + dist[v[cross]])
     if keys:
         key = np.concatenate(keys)
         length = np.concatenate(lengths)
-        order = np.lexsort((length, key))
+        order = np.argsort(key, kind="stable")
         key, length = key[order], length[order]
         first = np.ones(key.size, dtype=bool)
         first[1:] = key[1:] != key[:-1]
-        key, length = key[first], length[first]
+        starts = np.flatnonzero(first)
+        key, length = key[starts], np.minimum.reduceat(length, starts)
         ia, ib = key // m, key % m
         dual = csr_matrix(
             (
@@ -345,6 +398,7 @@ def voronoi_pairwise(
     uniq, inverse = np.unique(nodes[on], return_inverse=True)
     at = np.searchsorted(seeds, uniq)
     d = dijkstra(dual, directed=True, indices=at)[:, at]
+    d = np.minimum(d, d.T)  # both are lengths of real paths; summation order differs
     out[np.ix_(on, on)] = d[np.ix_(inverse, inverse)]
     np.fill_diagonal(out, 0.0)
     return out
