@@ -69,6 +69,25 @@ class BaseParams(BaseModel):
     yaw_noise_std_rad: float = 0.0
 
 
+class GeneratorParams(BaseModel):
+    """The procedural house generator (``common.world.generator``)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    #: range of the total floor area, drawn uniformly per house [m²]
+    area_min_m2: float = 60.0
+    area_max_m2: float = 250.0
+    #: categories (lower-case words, e.g. "washing machine") never placed
+    exclude_categories: tuple[str, ...] = ()
+    #: categories placed at least once (where their prior is highest) unless excluded
+    require_categories: tuple[str, ...] = ()
+    #: wall thickness [m] and height [m]
+    wall_thickness_m: float = 0.1
+    wall_height_m: float = 2.6
+    #: every room must be reachable by a disc of this radius [m] (robot plus margin)
+    reach_radius_m: float = 0.25
+
+
 class WorldParams(BaseModel):
     """Everything sim_bridge needs to simulate a house and a robot."""
 
@@ -81,3 +100,4 @@ class WorldParams(BaseModel):
     resolution_m: float = 0.05
     #: house spec for ``load_house``: "two_room", "generated" or a ProcTHOR JSON path
     house: str = "generated"
+    generator: GeneratorParams = GeneratorParams()
