@@ -1,7 +1,10 @@
 """``coexplore house show [--house H] [--seed N] --png P``: draw a house from above.
+``coexplore house frame [--house H] [--seed N] [--look-at CATEGORY | --pose X,Y,YAW] --png P``:
+render what the robot's camera sees.
 
-Rooms are filled by type, walls dark, doors green, objects as their footprints coloured by
-category (the colours of the camera) with labels, and the start pose as an arrow.
+Rooms are filled by type, walls dark, doors green (light green: open passages, dotted:
+the closed front door), objects as their footprints coloured by category (the colours of
+the camera) with labels, and the start pose as a red arrow.
 """
 
 from __future__ import annotations
@@ -140,6 +143,54 @@ def draw_house(
     plt.close(fig)
 
 
+def look_at_pose(
+    house: House, category: str, distance_m: float = 2.6
+) -> tuple[float, float, float]:
+    """A free pose ``distance_m`` from an instance of ``category``, facing it, from which
+    it is fully visible and the most other objects are in view."""
+    import numpy as np
+
+    from common.world.params import CameraParams
+    from common.world.reachability import robot_free_mask
+    from services.sim_bridge.camera import Camera
+
+    targets = house.objects_of(category)
+    if not targets:
+        raise ValueError(f"no {category!r} in {house.name}")
+    cam = Camera(house, CameraParams(draw_labels=False))
+    free = robot_free_mask(house, 0.3)
+    best: tuple[int, tuple[float, float, float]] | None = None
+    for target in targets:
+        for angle in np.linspace(-math.pi, math.pi, 72, endpoint=False):
+            x = target.x_m + distance_m * math.cos(angle)
+            y = target.y_m + distance_m * math.sin(angle)
+            row, col = house.cell_of(x, y)
+            if not (house.in_grid(row, col) and free[row, col]):
+                continue
+            yaw = math.atan2(target.y_m - y, target.x_m - x)
+            truth = cam.render(x, y, yaw).truth
+            seen = [i for i in truth.instances if i.instance_id == target.instance_id]
+            if seen and seen[0].visible_fraction > 0.9:
+                score = len(truth.instances)
+                if best is None or score > best[0]:
+                    best = (score, (x, y, yaw))
+    if best is None:
+        raise ValueError(f"no clear view of a {category!r} in {house.name}")
+    return best[1]
+
+
+def save_frame(house: House, pose: tuple[float, float, float], png: str | Path) -> int:
+    """Render the camera at ``pose`` (x m, y m, yaw rad) to ``png``; the number of
+    visible instances."""
+    from common.world.params import CameraParams
+    from services.sim_bridge.camera import Camera
+
+    cam = Camera(house, CameraParams())
+    frame = cam.render(*pose)
+    Path(png).write_bytes(cam.encode(frame))
+    return len(frame.truth.instances)
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="coexplore house", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -150,12 +201,37 @@ def main(argv: list[str]) -> int:
     show.add_argument("--seed", type=int, default=0, help="seed of the generated house")
     show.add_argument("--png", required=True, help="output PNG path")
     show.add_argument("--labels", choices=("floor", "all", "none"), default="floor")
+    frame = sub.add_parser("frame", help="render a camera frame to PNG")
+    frame.add_argument("--house", default="generated")
+    frame.add_argument("--seed", type=int, default=0)
+    frame.add_argument("--png", required=True)
+    where = frame.add_mutually_exclusive_group()
+    where.add_argument("--look-at", metavar="CATEGORY", help="face an object of this category")
+    where.add_argument("--pose", metavar="X,Y,YAW", help="camera pose (m, m, rad)")
     args = parser.parse_args(argv)
     try:
         house = load_house(args.house, args.seed)
     except (OSError, ValueError, KeyError) as exc:
         print(f"coexplore house: cannot load {args.house!r}: {exc}", file=sys.stderr)
         return 1
+    if args.command == "frame":
+        try:
+            if args.look_at:
+                pose = look_at_pose(house, args.look_at)
+            elif args.pose:
+                x, y, yaw = (float(v) for v in args.pose.split(","))
+                pose = (x, y, yaw)
+            else:
+                pose = (house.start.x_m, house.start.y_m, house.start.yaw_rad)
+        except ValueError as exc:
+            print(f"coexplore house frame: {exc}", file=sys.stderr)
+            return 1
+        n = save_frame(house, pose, args.png)
+        print(
+            f"{args.png}: {house.name} from x={pose[0]:.2f} y={pose[1]:.2f} "
+            f"yaw={pose[2]:.2f}, {n} instances in view"
+        )
+        return 0
     draw_house(house, args.png, labels=args.labels)
     print(
         f"{args.png}: {house.name}, {len(house.rooms)} rooms, {house.floor_area_m2:.1f} m², "
