@@ -376,7 +376,9 @@ class GridAssembler:
 
     A delta applies only on top of the message its ``base_seq`` names (the last one
     applied); otherwise it is rejected and :attr:`needs_snapshot` stays true until the
-    next snapshot (request one on ``map/snapshot``).
+    next snapshot (request one on ``map/snapshot``). A delta whose own ``seq`` is not
+    newer than the last applied message (a duplicate, or one a snapshot obtained by
+    request already contains) is ignored.
     """
 
     def __init__(self) -> None:
@@ -402,6 +404,8 @@ class GridAssembler:
         if self._cells is None or self.info is None or self.needs_snapshot:
             self.rejected += 1
             return False
+        if self.last_seq is not None and update.header.seq <= self.last_seq:
+            return False  # a duplicate or a delta the held snapshot already contains
         if update.base_seq != self.last_seq:
             self.rejected += 1
             self.needs_snapshot = True

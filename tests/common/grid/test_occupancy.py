@@ -214,3 +214,14 @@ def test_coverage_counts_true_free_cells_observed() -> None:
     amin, inc, ranges = simulate_scan(house, 2.0, 1.5, 0.0, fov_rad=math.pi / 2, beams=300)
     half.integrate_ranges(2.0, 1.5, 0.0, amin, inc, 4.0, ranges)
     assert 0.1 < coverage(half.cells, half.info, house.free, house.info) < 0.5
+
+
+def test_assembler_ignores_deltas_its_snapshot_already_contains() -> None:
+    grid = OccupancyGrid(P)
+    grid.integrate_ranges(0.025, 0.025, 0.0, 0.0, 0.0, 4.0, [1.0])
+    assembler = GridAssembler()
+    assert assembler.apply(grid.to_snapshot(header(4)))
+    assert not assembler.apply(grid.delta_since(0, header(4), base_seq=3))
+    assert not assembler.apply(grid.delta_since(0, header(2), base_seq=1))
+    assert not assembler.needs_snapshot and assembler.rejected == 0
+    assert assembler.apply(grid.delta_since(grid.version, header(5), base_seq=4))
