@@ -228,6 +228,8 @@ def merge_cubes(cubes: Sequence[Cube], limit: int = 64) -> tuple[Cube, ...]:
     step of Quine-McCluskey); repeated to a fixed point. Covers larger than ``limit``
     are returned unchanged (the result is a readability aid, not a minimum).
     """
+    if len(cubes) == 1:
+        return (cubes[0],)
     current = list(dict.fromkeys(cubes))
     if len(current) > limit:
         return tuple(current)
