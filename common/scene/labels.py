@@ -32,8 +32,18 @@ def category_words(object_type: str) -> str:
     return " ".join(part.lower() for part in _CAMEL.findall(object_type))
 
 
-#: The room types of the houses (ProcTHOR's Kitchen, LivingRoom, Bedroom, Bathroom).
-ROOM_TYPES: tuple[str, ...] = ("kitchen", "living room", "bedroom", "bathroom")
+#: The room types of the houses: ProcTHOR's Kitchen, LivingRoom, Bedroom, Bathroom, and
+#: the generated houses' hallway, dining room, office and laundry.
+ROOM_TYPES: tuple[str, ...] = (
+    "kitchen",
+    "living room",
+    "bedroom",
+    "bathroom",
+    "hallway",
+    "dining room",
+    "office",
+    "laundry",
+)
 
 ROOM_SYNONYMS: Mapping[str, str] = {
     "lounge": "living room",
@@ -54,6 +64,15 @@ ROOM_SYNONYMS: Mapping[str, str] = {
     "shower room": "bathroom",
     "kitchenette": "kitchen",
     "galley": "kitchen",
+    "corridor": "hallway",
+    "hall": "hallway",
+    "entryway": "hallway",
+    "foyer": "hallway",
+    "dining area": "dining room",
+    "study": "office",
+    "home office": "office",
+    "laundry room": "laundry",
+    "utility room": "laundry",
 }
 
 #: Other names of canonical categories (key: a normalised label).

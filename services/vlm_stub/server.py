@@ -329,7 +329,10 @@ class RunningStub:
 async def start(params: VlmStubParams, prior: RoomPrior | None = None) -> RunningStub:
     """Start the stub in the running loop. The socket listens when this returns (port 0
     picks a free port), so requests sent at once wait in its backlog, never fail."""
-    sock = socket.socket(socket.AF_INET6 if ":" in params.host else socket.AF_INET)
+    # proto IPPROTO_TCP: asyncio sets TCP_NODELAY only on such sockets; without it every
+    # answer waits ~40 ms for a delayed ACK (Nagle)
+    family = socket.AF_INET6 if ":" in params.host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
         sock.bind((params.host, params.port))
