@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import math
+from collections.abc import Sequence
 
 from common import keys
 from common.bus.memory import InMemoryNetwork
@@ -45,7 +46,7 @@ class ScriptedCamera:
 
     def __init__(self, ticks: int) -> None:
         self.ticks = ticks
-        self.inputs: list[Input] = []
+        self.inputs: Sequence[Input] = ()
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
