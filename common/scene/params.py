@@ -62,7 +62,8 @@ class VlmParams(BaseModel):
 
     #: Base URL up to and including ``/v1``.
     url: str = "http://127.0.0.1:8901/v1"
-    model: str = "qwen-vl-stub"
+    #: Model to request; empty: the first model the server lists on ``GET /models``.
+    model: str = ""
     #: Sent as ``Authorization: Bearer`` when set.
     api_key: str | None = None
     server: ServerKind = "openai"

@@ -100,10 +100,9 @@ async def _probe(args: argparse.Namespace) -> int:
         except VlmUnavailable as exc:
             models = []
             print(f"server models: unavailable ({exc})")
-        if args.model is None and models:
-            client.params = client.params.model_copy(update={"model": models[0]})
         params = client.params
-        print(f"model {params.model!r}, dialect {params.server}, boxes {params.box_mode}")
+        model = params.model or (models[0] if models else "default")
+        print(f"model {model!r}, dialect {params.server}, boxes {params.box_mode}")
         print(f"sending a {width}x{height} {media_type} frame ({len(image)} bytes)")
         start = time.monotonic()
         analysis = await client.analyze_frame(image, width, height, media_type)

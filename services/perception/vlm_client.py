@@ -126,6 +126,7 @@ class VlmClient:
         #: The assistant text of the last answer received (for diagnostics).
         self.last_content = ""
         self._related: dict[str, tuple[str, ...]] = {}
+        self._model: str | None = params.model or None
 
     async def aclose(self) -> None:
         await self._http.aclose()
@@ -191,6 +192,18 @@ class VlmClient:
         except (httpx.HTTPError, ValueError, AttributeError) as exc:
             raise VlmUnavailable(f"GET /models failed: {exc}") from exc
 
+    async def _server_model(self) -> str:
+        """The model the server lists first (asked once), ``"default"`` if it lists none."""
+        if self._model is None:
+            try:
+                models = await asyncio.wait_for(self.list_models(), self.params.timeout_s)
+            except (VlmUnavailable, TimeoutError) as exc:
+                log.warning("cannot list the server's models (%s); requesting 'default'", exc)
+                return "default"
+            self._model = models[0] if models else "default"
+            log.info("VLM model: %s", self._model)
+        return self._model
+
     def health(self) -> tuple[str, str]:
         """("ok" | "degraded", detail) for the service's health message."""
         if self.breaker.state != "closed":
@@ -214,6 +227,8 @@ class VlmClient:
             self.counters["breaker_rejected"] += 1
             raise VlmUnavailable("circuit breaker open")
         try:
+            if not body.get("model"):
+                body = {**body, "model": await self._server_model()}
             async with self._limit:
                 response = await asyncio.wait_for(
                     self._post_with_retries(body), self.params.frame_deadline_s

@@ -54,6 +54,7 @@ def _client(
     handler: Callable[[httpx.Request], Any], time: FakeTime | None = None, **overrides: Any
 ) -> VlmClient:
     time = time or FakeTime()
+    overrides.setdefault("model", "m")
     params = VlmParams(url="http://vlm.test/v1", **overrides)
     return VlmClient(
         params, transport=httpx.MockTransport(handler), clock=time.clock, sleep=time.sleep
@@ -111,6 +112,21 @@ async def test_pixel_mode_against_the_stub() -> None:
     sofa = min(analysis.detections, key=lambda d: d.box_px[0])
     for got, want in zip(sofa.box_px, (30, 110, 150, 220), strict=True):
         assert got == pytest.approx(want, abs=1.0)
+
+
+async def test_model_defaults_to_the_servers_first() -> None:
+    requested: list[str] = []
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        if request.url.path.endswith("/models"):
+            return httpx.Response(200, json={"object": "list", "data": [{"id": "Qwen/Qwen3-VL"}]})
+        requested.append(json.loads(request.content)["model"])
+        return httpx.Response(200, json=_completion(json.dumps(GOOD)))
+
+    client = _client(handler, model="")
+    await client.analyze_frame(b"png", 320, 240)
+    await client.analyze_frame(b"png", 320, 240)
+    assert requested == ["Qwen/Qwen3-VL", "Qwen/Qwen3-VL"]
 
 
 async def test_api_key_sent_as_bearer() -> None:
