@@ -243,5 +243,7 @@ def vlm_params(settings: Settings, args: argparse.Namespace) -> VlmParams:
 
 def build(settings: Settings, args: argparse.Namespace) -> PerceptionService:
     """The perception service for ``python -m services.perception``."""
+    # one INFO line per request from httpx would drown the service's own log
+    logging.getLogger("httpx").setLevel(logging.WARNING)
     client = VlmClient(vlm_params(settings, args), clock=time.monotonic)
     return PerceptionService(settings, mission_categories(args), client)
