@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from common.msgs import AtomSpec, DfaEdge, DfaMsg, Header
 
@@ -41,10 +42,10 @@ class Edge:
 
     target: StateId
     cubes: tuple[Cube, ...]
-    _masks: tuple[tuple[int, int], ...] = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_masks", tuple(cube_masks(c) for c in self.cubes))
+    @cached_property
+    def _masks(self) -> tuple[tuple[int, int], ...]:
+        return tuple(cube_masks(c) for c in self.cubes)
 
     def matches(self, symbol_mask: int) -> bool:
         """Whether the symbol (as a bit mask over the DFA's atoms) satisfies the guard."""
@@ -152,7 +153,10 @@ def dfa_from_msg(msg: DfaMsg) -> Dfa:
     for e in msg.edges:
         if not 0 <= e.source < msg.n_states:
             raise ValueError(f"edge source {e.source} out of range")
-        out[e.source].append(Edge(e.target, tuple(tuple(c) for c in e.cubes)))
+        cubes = tuple(tuple(c) for c in e.cubes)
+        if any(v not in (-1, 0, 1) for c in cubes for v in c):
+            raise ValueError(f"edge {e.source} -> {e.target}: cube entries must be 1, 0 or -1")
+        out[e.source].append(Edge(e.target, cubes))
     return Dfa(
         atoms=tuple(msg.atoms),
         initial=msg.initial,

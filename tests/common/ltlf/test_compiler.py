@@ -67,7 +67,7 @@ def assert_minimal_and_complete(dfa: Dfa) -> None:
 
 
 @given(formulas(n_atoms=4, max_leaves=7), st.data())
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=True)
 def test_dfa_agrees_with_semantics(f: Formula, data: st.DataObject) -> None:
     dfa = compile_ltlf(f, ("a", "b", "c", "d"))
     for trace in data.draw(st.lists(traces(n_atoms=4, max_size=6), min_size=5, max_size=10)):
@@ -75,7 +75,7 @@ def test_dfa_agrees_with_semantics(f: Formula, data: st.DataObject) -> None:
 
 
 @given(formulas(n_atoms=2, max_leaves=6))
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, derandomize=True)
 def test_dfa_exhaustive_short_traces_and_minimal(f: Formula) -> None:
     dfa = compile_ltlf(f, ("a", "b"))
     symbols = all_symbols(("a", "b"))
@@ -173,3 +173,17 @@ def test_growth_families_compile() -> None:
     dfa = compile_ltlf(f"F({nested})")
     assert dfa.n_states == 17
     assert atoms_of(parse(f"F({nested})"))[0] == "a0"
+
+
+def test_msg_with_bad_cubes_is_rejected() -> None:
+    dfa = compile_ltlf("F a")
+    msg = dfa_to_msg(dfa, Header(robot_id="r", stamp_s=0.0, seq=0), "m")
+    bad = msg.model_copy(update={"edges": (msg.edges[0].model_copy(update={"cubes": ((2,),)}),)})
+    with pytest.raises(ValueError, match="1, 0 or -1"):
+        dfa_from_msg(bad)
+    with pytest.raises(ValueError, match="cube length"):
+        dfa_from_msg(
+            msg.model_copy(
+                update={"edges": (msg.edges[0].model_copy(update={"cubes": ((1, 0),)}),)}
+            )
+        )

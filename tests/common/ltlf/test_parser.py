@@ -65,7 +65,7 @@ def test_whitespace_and_lines_do_not_matter() -> None:
 
 
 @given(formulas())
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)
 def test_printing_round_trips(f: object) -> None:
     from common.ltlf.syntax import Formula
 
