@@ -1,5 +1,8 @@
-"""mission: tracks the LTLf mission on the robot's belief (paper §IV-B, §V "Mission
-monitoring"), publishes ``mission/dfa`` and ``mission/state``, answers ``mission/set``.
+"""mission: monitors the LTLf mission, publishes its automaton and state.
+
+Paper §IV-B and §V "Mission monitoring": the monitor runs on the robot's belief (the
+estimated scene graph); ``mission/dfa`` and ``mission/state`` go out, ``mission/set``
+loads another mission at run time.
 
 Each tick the monitor (:mod:`services.mission.monitor`) steps once with the latest pose
 and the latest scene graph; ``mission/state`` goes out every tick, ``mission/dfa`` on the

@@ -7,6 +7,7 @@ from collections import Counter
 from pathlib import Path
 
 from common import keys
+from common.bus.service import TickContext
 from common.codec import decode, encode
 from common.ltlf.dfa import accepts, dfa_from_msg
 from common.ltlf.mission_file import load_mission
@@ -72,8 +73,6 @@ class Driver:
         inbox: dict[str, list[Message]] = {keys.pose(ROBOT): [pose]}
         if with_scene:
             inbox[keys.scene_graph(ROBOT)] = [scene(stamp)]
-        from common.bus.service import TickContext
-
         ctx = TickContext(
             robot_id=ROBOT,
             tick=self.tick,
@@ -139,8 +138,6 @@ async def test_violation() -> None:
 
 async def test_no_pose_no_step() -> None:
     svc = MissionService(settings(), AVOID)
-    from common.bus.service import TickContext
-
     ctx = TickContext(ROBOT, 1, 0.1, DT, {}, Counter(), {})
     await svc.on_tick(ctx)
     assert states(ctx.outbox)[0].status == "running"
