@@ -32,6 +32,8 @@ BaseStatus = Literal["idle", "following", "dwelling", "done", "blocked", "stoppe
 
 _SUBSTEP_S = 0.02
 _TURN_IN_PLACE_RAD = math.pi / 3.0
+#: How many segments ahead of the current one the projection may jump.
+_PROGRESS_WINDOW = 50
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,6 +77,8 @@ def clearance_map(house: House) -> npt.NDArray[np.float64]:
 @dataclass
 class _Follow:
     goal: BaseGoal
+    path: npt.NDArray[np.float64]
+    tail_m: npt.NDArray[np.float64]  # per point, the path length from it to the end
     progress: int = 0
     dwell_elapsed_s: float = 0.0
     status: BaseStatus = "following"
@@ -125,10 +129,10 @@ class DiffDriveBase:
         if goal is None or goal.same_as(self.goal):
             return
         path = np.asarray(goal.path_xy_m, dtype=np.float64).reshape(-1, 2)
-        if goal.stop or path.shape[0] == 0:
-            self._follow = _Follow(goal=goal, status="stopped")
-        else:
-            self._follow = _Follow(goal=goal)
+        steps = np.hypot(*np.diff(path, axis=0).T) if path.shape[0] > 1 else np.zeros(0)
+        tail = np.concatenate([np.cumsum(steps[::-1])[::-1], [0.0]])
+        status: BaseStatus = "stopped" if goal.stop or path.shape[0] == 0 else "following"
+        self._follow = _Follow(goal=goal, path=path, tail_m=tail, status=status)
 
     def step(self, dt_s: float, goal: BaseGoal | None = None) -> None:
         """Advance ``dt_s`` seconds towards ``goal`` (None: keep the current goal)."""
@@ -146,7 +150,7 @@ class DiffDriveBase:
         if follow is None or follow.status in ("stopped", "blocked", "done", "idle"):
             return 0.0, 0.0
         p = self.params
-        path = np.asarray(follow.goal.path_xy_m, dtype=np.float64).reshape(-1, 2)
+        path = follow.path
         goal_x, goal_y = float(path[-1, 0]), float(path[-1, 1])
         dist_goal = math.hypot(goal_x - self.x_m, goal_y - self.y_m)
         if follow.status == "dwelling":
@@ -185,25 +189,20 @@ class DiffDriveBase:
         n = path.shape[0]
         if n == 1:
             return math.hypot(path[0, 0] - self.x_m, path[0, 1] - self.y_m)
-        best_i, best_d, best_s = follow.progress, math.inf, 0.0
-        window_end = min(n - 1, follow.progress + 50)
-        for i in range(follow.progress, window_end):
-            ax, ay = path[i]
-            bx, by = path[i + 1]
-            sx, sy = bx - ax, by - ay
-            seg2 = sx * sx + sy * sy
-            s = 0.0 if seg2 < 1e-18 else ((self.x_m - ax) * sx + (self.y_m - ay) * sy) / seg2
-            s = min(1.0, max(0.0, s))
-            d = math.hypot(ax + s * sx - self.x_m, ay + s * sy - self.y_m)
-            if d < best_d - 1e-9:
-                best_i, best_d, best_s = i, d, s
-        follow.progress = best_i
-        seg = path[best_i + 1] - path[best_i]
-        rest = float(np.linalg.norm(seg)) * (1.0 - best_s)
-        if best_i + 1 < n - 1:
-            tail = np.diff(path[best_i + 1 :], axis=0)
-            rest += float(np.hypot(tail[:, 0], tail[:, 1]).sum())
-        return rest
+        lo = follow.progress
+        hi = min(n - 1, lo + _PROGRESS_WINDOW)
+        a = path[lo:hi]
+        seg = path[lo + 1 : hi + 1] - a
+        seg2 = np.einsum("ij,ij->i", seg, seg)
+        rel = np.array([self.x_m, self.y_m]) - a
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(seg2 > 1e-18, np.einsum("ij,ij->i", rel, seg) / seg2, 0.0)
+        s = np.clip(s, 0.0, 1.0)
+        d = np.hypot(rel[:, 0] - s * seg[:, 0], rel[:, 1] - s * seg[:, 1])
+        k = int(np.argmin(d))  # the first of equally near segments
+        follow.progress = lo + k
+        rest = math.sqrt(float(seg2[k])) * (1.0 - float(s[k]))
+        return rest + float(follow.tail_m[lo + k + 1])
 
     def _lookahead_point(
         self, follow: _Follow, path: npt.NDArray[np.float64]

@@ -64,6 +64,15 @@ _DEFAULT_FLOOR = (150, 150, 150)
 _DEFAULT_WALL = (220, 220, 220)
 _CEILING = np.array([245, 245, 240], dtype=np.float32)
 _FOG = np.array([200, 200, 205], dtype=np.float32)
+#: Brightness of a surface, by code: walls 0-3 (face x skirting), floor tiles 4, object
+#: faces 5-8 (front/top x outline).
+_BRIGHTNESS = np.array(
+    [1.0, 0.82, 0.55, 0.82 * 0.55, 0.94, 0.95, 1.12, 0.95 * 0.6, 1.12 * 0.6], dtype=np.float32
+)
+_FOG_MAX = 0.6
+_FOG_LEVELS = 64
+#: Metres of depth per unit of fog (fog = depth / _FOG_DEPTH_M, at most _FOG_MAX).
+_FOG_DEPTH_M = 14.0
 
 #: Hand-picked colours for the categories the missions use most; others hash to a hue.
 _CATEGORY_RGB: dict[str, tuple[int, int, int]] = {
@@ -174,6 +183,18 @@ class Camera:
             or [0.0]
         )
         self._edges = [_edges_of(o) for o in house.objects]
+        palette = np.concatenate(
+            [_CEILING[None, :], self._wall_lut, self._floor_lut, self._object_rgb], axis=0
+        )
+        fog = np.linspace(0.0, _FOG_MAX, _FOG_LEVELS, dtype=np.float32)
+        lut = (
+            palette[:, None, None, :]
+            * _BRIGHTNESS[None, :, None, None]
+            * (1.0 - fog)[None, None, :, None]
+            + _FOG[None, None, None, :] * fog[None, None, :, None]
+        )
+        # (palette, brightness, fog) -> RGB, flattened for one np.take per frame.
+        self._colour_lut = np.clip(lut, 0, 255).astype(np.uint8).reshape(-1, 3)
         x0, x1, y0, y1 = house.extent_m
         self._far_m = math.hypot(x1 - x0, y1 - y0)
 
@@ -201,11 +222,11 @@ class Camera:
         is_wall = (v >= top_row[None, :]) & (v < bot_row[None, :])
         is_floor = v >= bot_row[None, :]
 
-        # Surfaces: a palette index and a brightness per pixel; colour at the end.
+        # Surfaces: a palette index and a brightness code per pixel; colour at the end.
         # Palette: 0 ceiling, 1.. walls by room (+ outside), then floors, then objects.
         wall0, floor0, obj0 = 1, 2 + n_rooms, 3 + 2 * n_rooms
         palette_idx = np.zeros((H, W), dtype=np.int32)
-        bright = np.ones((H, W), dtype=np.float32)
+        bright = np.zeros((H, W), dtype=np.int32)
         with np.errstate(divide="ignore", invalid="ignore"):
             z_ceil = np.where(v < cy, (wall_top - cam_h) * fy / (cy - v), np.inf)
         depth = np.broadcast_to(z_ceil, (H, W)).copy()
@@ -214,10 +235,10 @@ class Camera:
         fc = np.clip(hits.free_col, 0, cols - 1)
         wall_room = house.room_index[fr, fc].astype(np.int32)
         wall_room = np.where(wall_room < 0, n_rooms, wall_room)
-        wall_shade = np.where(hits.x_face, 0.82, 1.0).astype(np.float32)
         skirting = v >= (bot_row - np.maximum(1.0, 0.08 * fy / z_wall_safe))[None, :]
         np.copyto(palette_idx, (wall0 + wall_room)[None, :], where=is_wall)
-        np.copyto(bright, wall_shade[None, :] * np.where(skirting, 0.55, 1.0), where=is_wall)
+        wall_code = hits.x_face.astype(np.int32)[None, :] + 2 * skirting
+        np.copyto(bright, wall_code, where=is_wall)
         np.copyto(depth, np.broadcast_to(z_wall[None, :], (H, W)), where=is_wall)
 
         # Floor: the room under each floor pixel, with a tile pattern (lower half only).
@@ -233,10 +254,10 @@ class Camera:
             frow = np.clip(((fyw - house.origin_y_m) / res).astype(np.intp), 0, rows - 1)
             floor_room = house.room_index[frow, fcol].astype(np.int32)
             floor_room = np.where(floor_room < 0, n_rooms, floor_room)
-            tiles = ((np.floor(fxw * 2.0) + np.floor(fyw * 2.0)) % 2.0) * 0.06 + 0.94
+            dark_tile = (np.floor(fxw * 2.0) + np.floor(fyw * 2.0)) % 2.0 < 0.5
             sel = is_floor[r_floor:]
             np.copyto(palette_idx[r_floor:], floor0 + floor_room, where=sel)
-            np.copyto(bright[r_floor:], tiles.astype(np.float32), where=sel)
+            np.copyto(bright[r_floor:], np.where(dark_tile, 4, 0), where=sel)
             np.copyto(depth[r_floor:], np.broadcast_to(z_floor, sel.shape), where=sel)
 
         object_index = np.full((H, W), -1, dtype=np.int32)
@@ -244,13 +265,14 @@ class Camera:
             x_m, y_m, yaw_rad, angles, palette_idx, bright, depth, object_index, obj0
         )
 
-        palette = np.concatenate(
-            [_CEILING[None, :], self._wall_lut, self._floor_lut, self._object_rgb], axis=0
+        # Colour = palette x brightness, mixed with distance fog (so that far things look
+        # farther), through a table made once per house.
+        fog_level = np.minimum(depth, _FOG_DEPTH_M * _FOG_MAX) * (
+            (_FOG_LEVELS - 1) / (_FOG_DEPTH_M * _FOG_MAX)
         )
-        # Distance fog, so that far things look farther.
-        fog = np.clip(np.minimum(depth, 30.0) * (1.0 / 14.0), 0.0, 0.6).astype(np.float32)
-        rgb = palette[palette_idx] * (bright * (1.0 - fog))[..., None] + _FOG * fog[..., None]
-        image = np.clip(rgb, 0, 255).astype(np.uint8)
+        code = (palette_idx * len(_BRIGHTNESS) + bright) * _FOG_LEVELS
+        code += fog_level.astype(np.int32)
+        image = np.take(self._colour_lut, code, axis=0)
         depth32 = np.where(depth <= p.range_max_m, depth, np.inf).astype(np.float32)
         truth = self._truth(x_m, y_m, object_index, depth, full_px)
         if p.draw_labels and truth.instances:
@@ -289,7 +311,7 @@ class Camera:
         yaw_rad: float,
         angles: F64Array,
         palette_idx: npt.NDArray[np.int32],
-        bright: npt.NDArray[np.float32],
+        bright: npt.NDArray[np.int32],
         depth: F64Array,
         object_index: npt.NDArray[np.int32],
         palette_offset: int,
@@ -371,9 +393,9 @@ class Camera:
                 | (np.abs(v - top[None, :]) < 1.0)
                 | (np.abs(v - top_front[None, :]) < 0.75)
             )
-            shade = np.where(on_top | on_bot, 1.12, 0.95) * np.where(outline, 0.6, 1.0)
+            shade = 5 + (on_top | on_bot) + 2 * outline
             np.copyto(sub_depth, z_pix, where=draw)
-            np.copyto(bright[r0:r1, c0:c1], shade.astype(np.float32), where=draw)
+            np.copyto(bright[r0:r1, c0:c1], shade, where=draw)
             palette_idx[r0:r1, c0:c1][draw] = palette_offset + int(i)
             object_index[r0:r1, c0:c1][draw] = int(i)
         return full_px

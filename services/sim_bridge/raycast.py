@@ -13,6 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+#: Samples in the first marching chunk (about 0.8 m at 0.05 m cells); each next chunk is
+#: twice as long, so few chunks cover a long range.
+_FIRST_CHUNK = 16
+
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 BoolArray = npt.NDArray[np.bool_]
@@ -63,9 +67,8 @@ class GridRayCaster:
         self.step_m = 0.99 * resolution_m
 
     def _blocked(self, rows: IntArray, cols: IntArray) -> BoolArray:
-        r = np.clip(rows, -1, self._rows)
-        c = np.clip(cols, -1, self._cols)
-        out: BoolArray = self._padded_flat[(r + 1) * self._pcols + (c + 1)]
+        """Blocked lookup for indices already clipped to [-1, rows] x [-1, cols]."""
+        out: BoolArray = self._padded_flat[(rows + 1) * self._pcols + (cols + 1)]
         return out
 
     def cast(
@@ -77,92 +80,130 @@ class GridRayCaster:
         *,
         want_swept: bool = False,
     ) -> RayHits:
-        """Cast one ray per angle from (x, y) up to ``range_max_m``."""
+        """Cast one ray per angle from (x, y) up to ``range_max_m``.
+
+        Rays are marched in chunks of samples; a ray that has hit leaves the march, so the
+        cost follows the distances actually travelled rather than the maximum range.
+        """
         res = self.resolution_m
         n_rays = int(angles_rad.shape[0])
         n_samples = max(1, int(np.ceil(range_max_m / self.step_m)))
-        t = np.arange(1, n_samples + 1, dtype=np.float64) * self.step_m
-        t[-1] = min(t[-1], range_max_m)
+        t_all = np.arange(1, n_samples + 1, dtype=np.float64) * self.step_m
+        t_all[-1] = min(t_all[-1], range_max_m)
         cos = np.cos(angles_rad)
         sin = np.sin(angles_rad)
+        with np.errstate(divide="ignore"):
+            inv_c = np.where(np.abs(cos) > 1e-12, 1.0 / np.where(cos == 0.0, 1.0, cos), np.inf)
+            inv_s = np.where(np.abs(sin) > 1e-12, 1.0 / np.where(sin == 0.0, 1.0, sin), np.inf)
         fx = (x_m - self.origin_x_m) / res
         fy = (y_m - self.origin_y_m) / res
         r_origin = int(np.floor(fy))
         c_origin = int(np.floor(fx))
-        cols = np.floor(fx + np.outer(cos, t / res)).astype(np.intp)
-        rows = np.floor(fy + np.outer(sin, t / res)).astype(np.intp)
-        prev_rows = np.empty_like(rows)
-        prev_cols = np.empty_like(cols)
-        prev_rows[:, 0] = r_origin
-        prev_cols[:, 0] = c_origin
-        prev_rows[:, 1:] = rows[:, :-1]
-        prev_cols[:, 1:] = cols[:, :-1]
-        # The intermediate cell when both a row and a column boundary are crossed: the
-        # column boundary first if it is nearer along the ray.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv_c = np.where(np.abs(cos) > 1e-12, 1.0 / cos, np.inf)
-            inv_s = np.where(np.abs(sin) > 1e-12, 1.0 / sin, np.inf)
-        col_step = cols != prev_cols
-        row_step = rows != prev_rows
-        x_bound = self.origin_x_m + np.maximum(cols, prev_cols) * res
-        y_bound = self.origin_y_m + np.maximum(rows, prev_rows) * res
-        tx = np.where(col_step, (x_bound - x_m) * inv_c[:, None], -np.inf)
-        ty = np.where(row_step, (y_bound - y_m) * inv_s[:, None], -np.inf)
-        both = col_step & row_step
-        col_first = tx < ty
-        mid_rows = np.where(col_first, prev_rows, rows)
-        mid_cols = np.where(col_first, cols, prev_cols)
-        mid_blocked = both & self._blocked(mid_rows, mid_cols)
-        end_blocked = self._blocked(rows, cols)
-        blocked = mid_blocked | end_blocked
-        origin_blocked = bool(self._blocked(np.array([r_origin]), np.array([c_origin]))[0])
+        r_lim, c_lim = self._rows, self._cols
 
-        hit_any = blocked.any(axis=1)
-        first = np.where(hit_any, blocked.argmax(axis=1), n_samples - 1)
-        idx = np.arange(n_rays)
-        mid_hit = mid_blocked[idx, first]
-        txf, tyf = tx[idx, first], ty[idx, first]
-        hit_row = np.where(mid_hit, mid_rows[idx, first], rows[idx, first])
-        hit_col = np.where(mid_hit, mid_cols[idx, first], cols[idx, first])
-        # Entry: into the intermediate cell across the first boundary, else across the last.
-        t_entry = np.where(mid_hit, np.minimum(txf, tyf), np.maximum(txf, tyf))
-        x_face = np.where(mid_hit, txf < tyf, txf >= tyf)
-        # The last free cell: before the intermediate one, or the intermediate one itself.
-        via_mid = both[idx, first] & ~mid_hit
-        free_row = np.where(via_mid, mid_rows[idx, first], prev_rows[idx, first])
-        free_col = np.where(via_mid, mid_cols[idx, first], prev_cols[idx, first])
+        distance = np.full(n_rays, np.inf)
+        x_face = np.zeros(n_rays, dtype=bool)
+        hit_row = np.full(n_rays, -1, dtype=np.intp)
+        hit_col = np.full(n_rays, -1, dtype=np.intp)
+        free_row = np.full(n_rays, r_origin, dtype=np.intp)
+        free_col = np.full(n_rays, c_origin, dtype=np.intp)
+        swept: list[IntArray] = []
+        if want_swept and 0 <= r_origin < r_lim and 0 <= c_origin < c_lim:
+            swept.append(np.array([r_origin * c_lim + c_origin], dtype=np.intp))
+
+        origin_blocked = bool(
+            self._blocked(
+                np.array([min(max(r_origin, -1), r_lim)]), np.array([min(max(c_origin, -1), c_lim)])
+            )[0]
+        )
         if origin_blocked:
-            hit_any = np.ones(n_rays, dtype=bool)
-            t_entry = np.zeros(n_rays)
-            hit_row = np.full(n_rays, r_origin, dtype=np.intp)
-            hit_col = np.full(n_rays, c_origin, dtype=np.intp)
-            free_row, free_col = hit_row.copy(), hit_col.copy()
-            first = np.zeros(n_rays, dtype=np.intp)
-        distance = np.where(hit_any, np.maximum(t_entry, 0.0), np.inf)
-        distance = np.where(distance <= range_max_m, distance, np.inf)
-        hit_row = np.where(hit_any, hit_row, -1)
-        hit_col = np.where(hit_any, hit_col, -1)
-        free_row = np.where(hit_any, free_row, rows[:, -1])
-        free_col = np.where(hit_any, free_col, cols[:, -1])
-
-        if want_swept:
-            swept = self._swept(
-                rows,
-                cols,
-                mid_rows,
-                mid_cols,
-                both,
-                first,
-                hit_any,
-                distance,
-                hit_row,
-                hit_col,
-                r_origin,
-                c_origin,
-                t,
+            return RayHits(
+                distance_m=np.where(range_max_m >= 0.0, np.zeros(n_rays), np.inf),
+                x_face=x_face,
+                hit_row=np.full(n_rays, r_origin, dtype=np.intp),
+                hit_col=np.full(n_rays, c_origin, dtype=np.intp),
+                free_row=free_row,
+                free_col=free_col,
+                swept_flat=np.concatenate(swept) if swept else np.empty(0, dtype=np.intp),
             )
-        else:
-            swept = np.empty(0, dtype=np.intp)
+
+        active = np.arange(n_rays)
+        last_row = np.full(n_rays, r_origin, dtype=np.intp)
+        last_col = np.full(n_rays, c_origin, dtype=np.intp)
+        start, chunk = 0, _FIRST_CHUNK
+        while start < n_samples:
+            t = t_all[start : start + chunk]
+            start += chunk
+            chunk *= 2
+            m = t.shape[0]
+            ca, sa = cos[active], sin[active]
+            cols = np.floor(fx + ca[:, None] * (t / res)[None, :]).astype(np.intp)
+            rows = np.floor(fy + sa[:, None] * (t / res)[None, :]).astype(np.intp)
+            np.clip(cols, -1, c_lim, out=cols)
+            np.clip(rows, -1, r_lim, out=rows)
+            prev_rows = np.empty_like(rows)
+            prev_cols = np.empty_like(cols)
+            prev_rows[:, 0] = last_row[active]
+            prev_cols[:, 0] = last_col[active]
+            prev_rows[:, 1:] = rows[:, :-1]
+            prev_cols[:, 1:] = cols[:, :-1]
+            col_step = cols != prev_cols
+            row_step = rows != prev_rows
+            both = col_step & row_step
+            # The column boundary between the two samples, and the row boundary.
+            tx = (self.origin_x_m + np.maximum(cols, prev_cols) * res - x_m) * inv_c[active, None]
+            ty = (self.origin_y_m + np.maximum(rows, prev_rows) * res - y_m) * inv_s[active, None]
+            tx = np.where(col_step, tx, -np.inf)
+            ty = np.where(row_step, ty, -np.inf)
+            col_first = tx < ty
+            mid_rows = np.where(col_first, prev_rows, rows)
+            mid_cols = np.where(col_first, cols, prev_cols)
+            end_blocked = self._blocked(rows, cols)
+            mid_blocked = both & self._blocked(mid_rows, mid_cols)
+            blocked = mid_blocked | end_blocked
+            hit_any = blocked.any(axis=1)
+            first = np.where(hit_any, blocked.argmax(axis=1), m)
+
+            if want_swept:
+                before = np.arange(m)[None, :] < first[:, None]
+                sel_end = before & (rows >= 0) & (rows < r_lim) & (cols >= 0) & (cols < c_lim)
+                sel_mid = before & both & (mid_rows >= 0) & (mid_rows < r_lim)
+                sel_mid &= (mid_cols >= 0) & (mid_cols < c_lim)
+                swept.append(rows[sel_end] * c_lim + cols[sel_end])
+                swept.append(mid_rows[sel_mid] * c_lim + mid_cols[sel_mid])
+
+            if hit_any.any():
+                h = np.nonzero(hit_any)[0]
+                f = first[h]
+                ids = active[h]
+                mid_hit = mid_blocked[h, f]
+                txf, tyf = tx[h, f], ty[h, f]
+                # Entry: into the intermediate cell across the first boundary, else the last.
+                t_entry = np.where(mid_hit, np.minimum(txf, tyf), np.maximum(txf, tyf))
+                distance[ids] = np.maximum(t_entry, 0.0)
+                x_face[ids] = np.where(mid_hit, txf < tyf, txf >= tyf)
+                hit_row[ids] = np.where(mid_hit, mid_rows[h, f], rows[h, f])
+                hit_col[ids] = np.where(mid_hit, mid_cols[h, f], cols[h, f])
+                via_mid = both[h, f] & ~mid_hit
+                free_row[ids] = np.where(via_mid, mid_rows[h, f], prev_rows[h, f])
+                free_col[ids] = np.where(via_mid, mid_cols[h, f], prev_cols[h, f])
+            miss = ~hit_any
+            last_row[active[miss]] = rows[miss, -1]
+            last_col[active[miss]] = cols[miss, -1]
+            active = active[miss]
+            if active.size == 0:
+                break
+
+        free_row[active] = last_row[active]
+        free_col[active] = last_col[active]
+        beyond = distance > range_max_m
+        distance[beyond] = np.inf
+        if want_swept:
+            inside = np.isfinite(distance) & (hit_row >= 0) & (hit_row < r_lim)
+            inside &= (hit_col >= 0) & (hit_col < c_lim)
+            swept.append(hit_row[inside] * c_lim + hit_col[inside])
+        hit_row[beyond] = -1
+        hit_col[beyond] = -1
         return RayHits(
             distance_m=distance,
             x_face=x_face,
@@ -170,41 +211,5 @@ class GridRayCaster:
             hit_col=hit_col,
             free_row=free_row,
             free_col=free_col,
-            swept_flat=swept,
+            swept_flat=np.concatenate(swept) if swept else np.empty(0, dtype=np.intp),
         )
-
-    def _swept(
-        self,
-        rows: IntArray,
-        cols: IntArray,
-        mid_rows: IntArray,
-        mid_cols: IntArray,
-        both: BoolArray,
-        first: IntArray,
-        hit_any: BoolArray,
-        distance: FloatArray,
-        hit_row: IntArray,
-        hit_col: IntArray,
-        r_origin: int,
-        c_origin: int,
-        t: FloatArray,
-    ) -> IntArray:
-        """Flat indices of the in-grid cells each ray crossed before its hit, plus the
-        hit cells within range."""
-        n_samples = t.shape[0]
-        before = np.arange(n_samples)[None, :] < first[:, None]
-        before |= (~hit_any)[:, None]
-        sel_end = before & (rows >= 0) & (rows < self._rows) & (cols >= 0) & (cols < self._cols)
-        sel_mid = before & both
-        sel_mid &= (mid_rows >= 0) & (mid_rows < self._rows) & (mid_cols >= 0)
-        sel_mid &= mid_cols < self._cols
-        parts = [
-            rows[sel_end] * self._cols + cols[sel_end],
-            mid_rows[sel_mid] * self._cols + mid_cols[sel_mid],
-        ]
-        if 0 <= r_origin < self._rows and 0 <= c_origin < self._cols:
-            parts.append(np.array([r_origin * self._cols + c_origin], dtype=np.intp))
-        hit_in = np.isfinite(distance) & (hit_row >= 0) & (hit_row < self._rows)
-        hit_in &= (hit_col >= 0) & (hit_col < self._cols)
-        parts.append(hit_row[hit_in] * self._cols + hit_col[hit_in])
-        return np.concatenate(parts)

@@ -50,6 +50,7 @@ class Simulator:
         self._observed = np.zeros(house.occupancy.size, dtype=bool)
         self._free_flat = house.free_mask.ravel()
         self._n_free = max(1, int(self._free_flat.sum()))
+        self._n_seen_free = 0
         self.last_scan: Scan | None = None
         self.last_frame: Frame | None = None
 
@@ -109,7 +110,10 @@ class Simulator:
         as observed."""
         pose = self.base.pose
         scan = self.lidar.scan(pose.x_m, pose.y_m, pose.yaw_rad, self._lidar_rng)
-        self._observed[scan.swept_flat] = True
+        swept = scan.swept_flat
+        new = np.unique(swept[~self._observed[swept]])
+        self._observed[new] = True
+        self._n_seen_free += int(np.count_nonzero(self._free_flat[new]))
         self.last_scan = scan
         return scan.angle_min_rad, scan.angle_increment_rad, scan.range_max_m, scan.ranges_m
 
@@ -128,5 +132,4 @@ class Simulator:
 
     def observed_free_fraction(self) -> float:
         """Coverage: the fraction of the true free cells that some scan has swept."""
-        seen = int(np.count_nonzero(self._observed & self._free_flat))
-        return seen / self._n_free
+        return self._n_seen_free / self._n_free
