@@ -19,6 +19,7 @@ turns the local front (+z) to world (sin θ, cos θ), i.e. our heading is ``π/2
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from functools import lru_cache
@@ -37,11 +38,14 @@ from common.world.house import (
     category_words,
     point_in_polygon,
 )
+from common.world.reachability import nearest_robot_free
 
 #: A top-level object blocks the robot and the lidar when its base is this low (m) ...
 BLOCKING_BASE_MAX_M = 0.25
 #: ... and it is at least this tall (m) (a dog bed or a rug does not block).
 BLOCKING_HEIGHT_MIN_M = 0.15
+#: The start pose is moved to the nearest spot with this much clearance (m) if needed.
+START_CLEARANCE_M = 0.25
 
 
 @lru_cache(maxsize=1)
@@ -215,7 +219,7 @@ def parse_procthor(
         sx, sy = rooms[0].centroid
         yaw = 0.0
     yaw = (yaw + math.pi) % (2 * math.pi) - math.pi
-    return House.build(
+    house = House.build(
         name=name,
         rooms=rooms,
         wall_segments=segments,
@@ -226,6 +230,11 @@ def parse_procthor(
         wall_thickness_m=wall_thickness_m,
         wall_height_m=wall_height or 2.6,
     )
+    # The agent pose of the file is for AI2-THOR's agents; make sure our disc robot fits.
+    fx, fy = nearest_robot_free(house, START_CLEARANCE_M, sx, sy)
+    if (fx, fy) != (sx, sy):
+        house = dataclasses.replace(house, start=Pose2D(x_m=fx, y_m=fy, yaw_rad=yaw))
+    return house
 
 
 def _neighbour_room(rooms: tuple[Room, ...], a: Point, b: Point, room_a: int) -> int:

@@ -35,3 +35,20 @@ def unreachable_rooms(house: House, radius_m: float) -> list[int]:
     reach = reachable_mask(house, radius_m, house.start.x_m, house.start.y_m)
     reached = set(np.unique(house.room_index[reach]).tolist())
     return [room.room_id for index, room in enumerate(house.rooms) if index not in reached]
+
+
+def nearest_robot_free(
+    house: House, radius_m: float, x_m: float, y_m: float
+) -> tuple[float, float]:
+    """(x, y) itself if a disc of ``radius_m`` fits there, else the centre of the nearest
+    cell where it fits (the same point if it fits nowhere)."""
+    free = robot_free_mask(house, radius_m)
+    row, col = house.cell_of(x_m, y_m)
+    if house.in_grid(row, col) and free[row, col]:
+        return x_m, y_m
+    if not free.any():
+        return x_m, y_m
+    _, (rows, cols) = ndimage.distance_transform_edt(~free, return_indices=True)
+    r = min(max(row, 0), free.shape[0] - 1)
+    c = min(max(col, 0), free.shape[1] - 1)
+    return house.cell_centre(int(rows[r, c]), int(cols[r, c]))

@@ -156,3 +156,17 @@ def test_load_house_by_path_and_minimal_file(raw: dict) -> None:  # type: ignore
     small = parse_procthor(data)
     assert small.objects[0].category == "fridge" and small.objects[0].height_m > 0.5
     assert np.any(small.free_mask)
+
+
+def test_start_inside_furniture_is_moved_to_free_space(raw: dict) -> None:  # type: ignore[type-arg]
+    data = dict(raw)
+    fridge = next(o for o in raw["objects"] if o["id"].startswith("Fridge"))
+    data["metadata"] = {
+        "agent": {"position": dict(fridge["position"]), "rotation": {"x": 0, "y": 90, "z": 0}}
+    }
+    house = parse_procthor(data)
+    assert house.is_free(house.start.x_m, house.start.y_m)
+    moved = math.dist(
+        (house.start.x_m, house.start.y_m), (fridge["position"]["x"], fridge["position"]["z"])
+    )
+    assert 0.2 < moved < 1.5
