@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 from collections.abc import AsyncIterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -152,3 +153,30 @@ async def test_stop_event_and_duration(tmp_path: Path) -> None:
     assert await record(bus, tmp_path / "b.mcap", ROBOT, duration_s=0.01) == 0
     assert list(read_recording(tmp_path / "b.mcap")) == []
     await bus.close()
+
+
+async def test_record_and_replay_over_both_transports(
+    bus_pair: tuple[Any, Any], tmp_path: Path
+) -> None:
+    recorder_bus, publisher = bus_pair
+    messages = _messages(5)
+    out = tmp_path / "pair.mcap"
+    task = asyncio.ensure_future(record(recorder_bus, out, ROBOT, max_messages=len(messages)))
+    await asyncio.sleep(0)  # let the recorder declare its subscription
+    # Zenoh routes declarations asynchronously: probe a later subscription of the same
+    # session (declarations are routed in order) on another robot's keys.
+    probe_key = keys.pose("probe")
+    probe = recorder_bus.subscribe(probe_key)
+    async with asyncio.timeout(10):
+        while True:
+            await publisher.publish(probe_key, b"probe")
+            try:
+                await asyncio.wait_for(probe.__anext__(), 0.05)
+                break
+            except TimeoutError:
+                continue
+    await probe.close()
+    for key, payload in messages:
+        await publisher.publish(key, payload)
+    assert await asyncio.wait_for(task, 10.0) == len(messages)
+    assert [(k, p) for _, k, p in read_recording(out)] == messages
