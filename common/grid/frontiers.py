@@ -57,26 +57,30 @@ class FrontierCluster:
 
 def frontier_mask(cells: npt.NDArray[np.int8]) -> BoolArray:
     """Free cells with an unknown 8-neighbour; beyond the grid counts as unknown."""
+    rows, cols = cells.shape
     unknown = np.pad(cells == UNKNOWN, 1, constant_values=True)
-    near_unknown = ndimage.binary_dilation(unknown, structure=_EIGHT)[1:-1, 1:-1]
-    return np.asarray((cells == FREE) & near_unknown, dtype=bool)
+    near = np.zeros((rows, cols), dtype=bool)
+    for dr in (0, 1, 2):
+        for dc in (0, 1, 2):
+            near |= unknown[dr : dr + rows, dc : dc + cols]
+    return np.asarray((cells == FREE) & near, dtype=bool)
 
 
 def _split(rc: IntArray, res_m: float, split_m: float) -> list[IntArray]:
-    """Cut a cluster along its principal axis into pieces of about ``split_m``."""
+    """Indices into ``rc`` of the pieces of a cluster cut along its principal axis into
+    pieces of about ``split_m`` (equal numbers of cells)."""
+    everything = np.arange(rc.shape[0])
+    if rc.shape[0] < 3:
+        return [everything]
     pts = rc.astype(np.float64) * res_m
     centred = pts - pts.mean(axis=0)
-    if rc.shape[0] < 3:
-        return [rc]
-    cov = centred.T @ centred
-    _, vecs = np.linalg.eigh(cov)
+    _, vecs = np.linalg.eigh(centred.T @ centred)
     proj = centred @ vecs[:, -1]
-    length = float(proj.max() - proj.min())
-    pieces = max(1, math.ceil(length / split_m - 1e-9))
+    pieces = max(1, math.ceil(float(proj.max() - proj.min()) / split_m - 1e-9))
     if pieces == 1:
-        return [rc]
+        return [everything]
     order = np.argsort(proj, kind="stable")
-    return [rc[chunk] for chunk in np.array_split(order, pieces)]
+    return list(np.array_split(order, pieces))
 
 
 def extract_frontiers(
@@ -94,46 +98,79 @@ def extract_frontiers(
     labels, n = ndimage.label(mask, structure=_EIGHT)
     if n == 0:
         return []
-    objects = ndimage.find_objects(labels)
+    rr, cc = np.nonzero(mask)
+    lab = labels[rr, cc]
+    sizes = np.bincount(lab, minlength=n + 1)
+    keep = sizes[lab] >= params.frontier_min_cells
+    rr, cc, lab = rr[keep], cc[keep], lab[keep]
+    if lab.size == 0:
+        return []
+    order = np.argsort(lab, kind="stable")
+    rr, cc, lab = rr[order], cc[order], lab[order]
+    starts = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])
+    ends = np.r_[starts[1:], lab.size]
+    extent = (
+        np.hypot(
+            np.maximum.reduceat(rr, starts) - np.minimum.reduceat(rr, starts),
+            np.maximum.reduceat(cc, starts) - np.minimum.reduceat(cc, starts),
+        )
+        * res
+    )
+
+    # Piece ids: one per cluster, more for the long ones (few, split one by one).
+    piece = np.empty(lab.size, dtype=np.intp)
+    next_id = 0
+    for k, (a, b) in enumerate(zip(starts, ends, strict=True)):
+        if extent[k] <= params.frontier_split_m:
+            piece[a:b] = next_id
+            next_id += 1
+            continue
+        rc = np.stack([rr[a:b], cc[a:b]], axis=1)
+        for idx in _split(rc, res, params.frontier_split_m):
+            piece[a + idx] = next_id
+            next_id += 1
+    order = np.argsort(piece, kind="stable")
+    rr, cc, piece = rr[order], cc[order], piece[order]
+    count = np.bincount(piece, minlength=next_id).astype(np.float64)
+    cy = np.bincount(piece, weights=rr, minlength=next_id) / count
+    cx = np.bincount(piece, weights=cc, minlength=next_id) / count
+    d2 = (rr - cy[piece]) ** 2 + (cc - cx[piece]) ** 2
+    d2[~target[rr, cc]] = np.inf
+    best_order = np.lexsort((d2, piece))
+    first = best_order[np.flatnonzero(np.r_[True, piece[best_order][1:] != piece[best_order][:-1]])]
+    bounds = np.r_[np.flatnonzero(np.r_[True, piece[1:] != piece[:-1]]), piece.size]
+
     snap = math.ceil(params.frontier_snap_m / res)
-    out: list[FrontierCluster] = []
     rows, cols = cells.shape
-    for lab, sl in enumerate(objects, start=1):
-        if sl is None:
-            continue
-        rr, cc = np.nonzero(labels[sl] == lab)
-        if rr.size < params.frontier_min_cells:
-            continue
-        rc = np.stack([rr + sl[0].start, cc + sl[1].start], axis=1)
-        for piece in _split(rc, res, params.frontier_split_m):
-            cr, ccol = piece.mean(axis=0)
-            on = target[piece[:, 0], piece[:, 1]]
-            if np.any(on):
-                cand = piece[on]
-            else:
-                r0, r1 = max(0, int(cr) - snap), min(rows, int(cr) + snap + 1)
-                c0, c1 = max(0, int(ccol) - snap), min(cols, int(ccol) + snap + 1)
-                wr, wc = np.nonzero(target[r0:r1, c0:c1])
-                if wr.size == 0:
-                    continue
-                cand = np.stack([wr + r0, wc + c0], axis=1)
-            d2 = (cand[:, 0] - cr) ** 2 + (cand[:, 1] - ccol) ** 2
-            best = int(np.argmin(d2))
-            if d2[best] > snap * snap:
+    out: list[FrontierCluster] = []
+    for p in range(next_id):
+        i = int(first[p])
+        if np.isfinite(d2[i]):
+            wr, wc = int(rr[i]), int(cc[i])
+        else:
+            r0, r1 = max(0, int(cy[p]) - snap), min(rows, int(cy[p]) + snap + 1)
+            c0, c1 = max(0, int(cx[p]) - snap), min(cols, int(cx[p]) + snap + 1)
+            tr, tc = np.nonzero(target[r0:r1, c0:c1])
+            if tr.size == 0:
                 continue
-            wr_, wc_ = cand[best]
-            out.append(
-                FrontierCluster(
-                    frontier_id=len(out),
-                    waypoint_xy_m=(
-                        info.origin_x_m + (float(wc_) + 0.5) * res,
-                        info.origin_y_m + (float(wr_) + 0.5) * res,
-                    ),
-                    centroid_xy_m=(
-                        info.origin_x_m + (float(ccol) + 0.5) * res,
-                        info.origin_y_m + (float(cr) + 0.5) * res,
-                    ),
-                    cells_rc=piece,
-                )
+            dd = (tr + r0 - cy[p]) ** 2 + (tc + c0 - cx[p]) ** 2
+            j = int(np.argmin(dd))
+            if dd[j] > snap * snap:
+                continue
+            wr, wc = int(tr[j] + r0), int(tc[j] + c0)
+        lo, hi = int(bounds[p]), int(bounds[p + 1])
+        out.append(
+            FrontierCluster(
+                frontier_id=len(out),
+                waypoint_xy_m=(
+                    info.origin_x_m + (wc + 0.5) * res,
+                    info.origin_y_m + (wr + 0.5) * res,
+                ),
+                centroid_xy_m=(
+                    info.origin_x_m + (float(cx[p]) + 0.5) * res,
+                    info.origin_y_m + (float(cy[p]) + 0.5) * res,
+                ),
+                cells_rc=np.stack([rr[lo:hi], cc[lo:hi]], axis=1),
             )
+        )
     return out

@@ -2,46 +2,48 @@
 
 The planner needs, every cycle, the distance from the robot to every candidate waypoint
 (the row w_0 of eq. 10, which alone decides the executed waypoint w_pi_1) and between every
-pair of waypoints (the rest of the greedy order). Both are computed on a coarse graph.
+pair of waypoints (the rest of the greedy order, re-solved every cycle). Both are computed
+on coarse graphs of the navigable space.
 
 **Coarse graph.** The navigable mask (free, outside the robot-radius inflation; see
-:mod:`common.grid.inflation`) is split into its 4-connected components, then pooled into
-blocks of ``factor`` x ``factor`` cells (``geodesic_resolution_m`` = 0.1 m: factor 2). A
-block is a node when any of its cells is navigable, labelled with the largest component
-label among them; nodes are 8-connected when their labels are equal, a diagonal only when
-both orthogonal blocks are nodes of that label (no corner cutting); weights ``s`` and
-``s*sqrt(2)``, s the block size. Every fine path maps onto a coarse path and two fine
-components are never joined, so "unreachable" is exact.
+:mod:`common.grid.inflation`) is pooled into blocks of ``factor`` x ``factor`` cells. A
+block is a node when any of its cells is navigable; two neighbouring blocks are joined
+when two of their cells are adjacent across the shared side and both navigable; a
+diagonal needs the four orthogonal joins around it (no corner cutting). Weights are ``s``
+and ``s*sqrt(2)``, s the block size. A point is located on its nearest navigable fine
+cell, which gives its node and its fine connected component. Every fine path maps onto a
+coarse path, and pairs in different fine components are set to inf, so reachability is
+exactly that of the fine grid.
 
-**Robot row: exact on the coarse graph**, one single-source Dijkstra.
+**Robot row: exact on the coarse graph** at ``geodesic_resolution_m`` (0.1 m), one
+single-source Dijkstra.
 
-**Pairwise: one multi-source pass.** The seeds are the waypoints, the convex corners of
-the navigable space (where shortest paths bend) and a lattice of nodes every
-``seed_spacing_m``. One Dijkstra from all seeds at once labels every node u with its
-nearest seed and the distance D(u) to it (a geodesic Voronoi partition). Every graph edge
-(u, v) between the regions of seeds a and b is a path a -> u -> v -> b of length
+**Pairwise: one multi-source pass** on the graph at ``pairwise_resolution_m`` (0.2 m).
+The seeds are the waypoints, the convex corners of the navigable space (where shortest
+paths bend; at most one per ``pairwise_corner_spacing_m``) and a lattice of nodes every
+``pairwise_seed_spacing_m``. One Dijkstra from all seeds at once labels every node u with
+its nearest seed and the distance D(u) to it (a geodesic Voronoi partition). Every graph
+edge (u, v) between the regions of seeds a and b is a path a -> u -> v -> b of length
 D(u) + |uv| + D(v); the shortest such path weights the edge (a, b) of the small
-Voronoi-dual graph, and a Dijkstra from each waypoint on that graph (a few thousand
-nodes) gives ``D'(i, j)``.
+Voronoi-dual graph (~1500 nodes for a 25 m house), and a Dijkstra from each waypoint on
+that graph gives ``D'(i, j)``.
 
 Error of the pairwise approximation, with d the coarse-graph distance:
 
-* ``D'(i, j) >= d(i, j)`` always (it is the length of a real path), and ``D'`` is finite
-  exactly when ``d`` is (the regions follow the connected components).
+* ``D'(i, j) >= d(i, j)`` always (it is the length of a real path).
 * ``D'(i, j) = d(i, j)`` when a shortest path only crosses the regions of w_i and w_j.
 * In general, if a shortest path crosses the regions of seeds k, entering each at a_k,
   ``D'(i, j) <= d(i, j) + 2 * sum_k D(a_k)`` (the detour to the seed and back). In open
   space the lattice makes the detours vanish (a path through a square lattice of seeds
   has exactly the octile length), and the corner seeds sit where shortest paths turn, so
-  the detours that remain are small: on the synthetic houses of the tests and of
-  ``bench/geometry.py``, D' exceeds the exact fine-grid distance by ~2 % on average and by
-  <= 25 % (relative) for any pair, and the tests hold
-  ``d_fine - (2s + 0.03 d_fine) <= D' <= 1.25 d_fine + 2s``.
+  the detours that remain are small: against exact fine-grid Dijkstra, D' is ~3-5 % long
+  on average on the synthetic houses of ``bench/geometry.py``, and the tests hold
+  ``d_fine - (2s + 0.03 d_fine) <= D' <= 1.25 d_fine + 2s`` (s = 0.2 m).
 
-Against the exact fine-grid distance, the coarse graph itself adds the snapping of both
-ends to block centres (<= s*sqrt(2)/2 each) and the 8-connected metric on blocks instead of
-cells (it may cut through a pinch narrower than a block inside one component): the tests
-hold ``|d_coarse - d_fine| <= 2 s + 0.03 d_fine`` for the robot row.
+Against the exact fine-grid distance the coarse graph itself adds the snapping of both
+ends to block centres (<= s*sqrt(2)/2 each) and the 8-connected metric on blocks instead
+of cells (it may cut through a pinch narrower than a block): the tests hold
+``|d_coarse - d_fine| <= 2 s + 0.03 d_fine`` (s = 0.1 m) for the robot row.
 """
 
 from __future__ import annotations
@@ -167,44 +169,43 @@ def grid_graph(
     """
     rows, cols = label.shape
     res = info.resolution_m
-    w = cols + 2
-    pad_lab = np.zeros((rows + 2, w), dtype=np.int32)
-    pad_lab[1:-1, 1:-1] = label
-    flat_lab = pad_lab.reshape(-1)
-    base = np.flatnonzero(flat_lab > 0)  # padded flat index of every node, row-major
-    n = base.size
-    pad_node = np.full((rows + 2) * w, -1, dtype=np.int32)
-    pad_node[base] = np.arange(n, dtype=np.int32)
-    # hp[i]: edge from padded cell i to i+1; vp[i]: edge from i to i+w.
-    hp = np.zeros((rows + 2) * w, dtype=bool)
-    vp = np.zeros((rows + 2) * w, dtype=bool)
-    hp[base] = flat_lab[base + 1] == flat_lab[base]
-    vp[base] = flat_lab[base + w] == flat_lab[base]
+    is_node = label > 0
+    n = int(np.count_nonzero(is_node))
+    node_of = np.full((rows, cols), -1, dtype=np.int32)
+    node_of[is_node] = np.arange(n, dtype=np.int32)
+    pad_node = np.full((rows + 2, cols + 2), -1, dtype=np.int32)
+    pad_node[1:-1, 1:-1] = node_of
+    # hp[1+r, 1+c]: edge (r, c)-(r, c+1); vp[1+r, 1+c]: edge (r, c)-(r+1, c).
+    hp = np.zeros((rows + 2, cols + 2), dtype=bool)
+    vp = np.zeros((rows + 2, cols + 2), dtype=bool)
+    hp[1:-1, 1:-2] = (label[:, :-1] == label[:, 1:]) & is_node[:, :-1]
+    vp[1:-2, 1:-1] = (label[:-1, :] == label[1:, :]) & is_node[:-1, :]
     if h_edge is not None:
-        hp2 = hp.reshape(rows + 2, w)
-        hp2[1:-1, 1:-2] &= h_edge
+        hp[1:-1, 1:-2] &= h_edge
     if v_edge is not None:
-        vp2 = vp.reshape(rows + 2, w)
-        vp2[1:-2, 1:-1] &= v_edge
+        vp[1:-2, 1:-1] &= v_edge
 
     def horiz(dr: int, dc: int) -> BoolArray:
-        """Edge from (r+dr, c) to (r+dr, c+dc)."""
-        return np.asarray(hp[base + dr * w + min(dc, 0)])
+        """At each cell (r, c): the edge from (r+dr, c) to (r+dr, c+dc)."""
+        r0, c0 = 1 + dr, 1 + min(dc, 0)
+        return np.asarray(hp[r0 : r0 + rows, c0 : c0 + cols])
 
     def vert(dr: int, dc: int) -> BoolArray:
-        """Edge from (r, c+dc) to (r+dr, c+dc)."""
-        return np.asarray(vp[base + min(dr, 0) * w + dc])
+        """At each cell (r, c): the edge from (r, c+dc) to (r+dr, c+dc)."""
+        r0, c0 = 1 + min(dr, 0), 1 + dc
+        return np.asarray(vp[r0 : r0 + rows, c0 : c0 + cols])
 
     neigh = np.empty((n, 8), dtype=np.int32)
     ok = np.empty((n, 8), dtype=bool)
     for k, (dr, dc) in enumerate(_OFFSETS):
-        neigh[:, k] = pad_node[base + dr * w + dc]
         if dr == 0:
-            ok[:, k] = horiz(0, dc)
+            allowed = horiz(0, dc)
         elif dc == 0:
-            ok[:, k] = vert(dr, 0)
+            allowed = vert(dr, 0)
         else:
-            ok[:, k] = vert(dr, 0) & horiz(dr, dc) & horiz(0, dc) & vert(dr, dc)
+            allowed = vert(dr, 0) & horiz(dr, dc) & horiz(0, dc) & vert(dr, dc)
+        ok[:, k] = allowed[is_node]
+        neigh[:, k] = pad_node[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols][is_node]
     weights = np.array([res * _SQRT2 if dr and dc else res for dr, dc in _OFFSETS])
     counts = ok.sum(axis=1)
     indptr = np.zeros(n + 1, dtype=np.int64)
@@ -213,10 +214,7 @@ def grid_graph(
     data = np.broadcast_to(weights, (n, 8))[ok]
     csr = csr_matrix((data, indices, indptr), shape=(n, n))
     csr.has_sorted_indices = True
-    rr, cc = np.divmod(base, w)
-    rr -= 1
-    cc -= 1
-    node_of = pad_node.reshape(rows + 2, w)[1:-1, 1:-1]
+    rr, cc = np.nonzero(is_node)
     forward = np.where(ok[:, _FORWARD], neigh[:, _FORWARD], -1)
     return GridGraph(
         info=info,
@@ -271,37 +269,79 @@ def coarsen_labels(label: LabelArray, info: GridInfo, factor: int) -> tuple[Labe
 
 @dataclass(frozen=True)
 class CoarseGraph:
-    """The coarse graph of a navigable mask, with the fine component labels (to snap a
-    point to a node of its own component)."""
+    """The coarse graph of a navigable mask, with the fine component labels: a point is
+    located on its nearest navigable fine cell, which gives its component and the node of
+    its block; two points are connected exactly when their components are equal."""
 
     graph: GridGraph
     fine_label: LabelArray
     fine_info: GridInfo
+    factor: int
 
-    def nodes_for(self, xy_m: npt.ArrayLike, snap_m: float) -> IntArray:
-        """The node of each point: of the point's own component when its cell is
-        navigable, else the nearest node within ``snap_m`` (-1: none)."""
+    def locate(self, xy_m: npt.ArrayLike, snap_m: float) -> tuple[IntArray, npt.NDArray[np.int64]]:
+        """(nodes, components) of the points: the nearest navigable fine cell within
+        ``snap_m`` (the point's own when navigable); -1 and 0 when there is none."""
         pts = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
         info = self.fine_info
-        col = np.floor((pts[:, 0] - info.origin_x_m) / info.resolution_m).astype(np.intp)
-        row = np.floor((pts[:, 1] - info.origin_y_m) / info.resolution_m).astype(np.intp)
+        res = info.resolution_m
+        n = pts.shape[0]
+        col = np.floor((pts[:, 0] - info.origin_x_m) / res).astype(np.intp)
+        row = np.floor((pts[:, 1] - info.origin_y_m) / res).astype(np.intp)
         inside = (row >= 0) & (row < info.rows) & (col >= 0) & (col < info.cols)
-        want = np.zeros(pts.shape[0], dtype=np.int64)
-        want[inside] = self.fine_label[row[inside], col[inside]]
-        return self.graph.nodes_near(pts, snap_m, want)
+        comp = np.zeros(n, dtype=np.int64)
+        comp[inside] = self.fine_label[row[inside], col[inside]]
+        cell_r, cell_c = row.copy(), col.copy()
+        reach = math.ceil(snap_m / res)
+        for k in np.flatnonzero(comp == 0):
+            r0, r1 = max(0, row[k] - reach), min(info.rows, row[k] + reach + 1)
+            c0, c1 = max(0, col[k] - reach), min(info.cols, col[k] + reach + 1)
+            if r1 <= r0 or c1 <= c0:
+                continue
+            rr, cc = np.nonzero(self.fine_label[r0:r1, c0:c1])
+            if rr.size == 0:
+                continue
+            cx = info.origin_x_m + (cc + c0 + 0.5) * res
+            cy = info.origin_y_m + (rr + r0 + 0.5) * res
+            d2 = (cx - pts[k, 0]) ** 2 + (cy - pts[k, 1]) ** 2
+            best = int(np.argmin(d2))
+            if d2[best] <= snap_m * snap_m:
+                cell_r[k], cell_c[k] = rr[best] + r0, cc[best] + c0
+                comp[k] = self.fine_label[cell_r[k], cell_c[k]]
+        nodes = np.full(n, -1, dtype=np.intp)
+        ok = comp > 0
+        f = self.factor
+        nodes[ok] = self.graph.node_of[cell_r[ok] // f, cell_c[ok] // f]
+        return nodes, comp
+
+    def nodes_for(self, xy_m: npt.ArrayLike, snap_m: float) -> IntArray:
+        """The node of each point (see :meth:`locate`; -1: none)."""
+        return self.locate(xy_m, snap_m)[0]
 
 
-def coarse_graph(nav: BoolArray, info: GridInfo, resolution_m: float) -> CoarseGraph:
-    """The coarse graph of the navigable mask at about ``resolution_m`` per node."""
+def coarse_graph(
+    nav: BoolArray, info: GridInfo, resolution_m: float, fine_label: LabelArray | None = None
+) -> CoarseGraph:
+    """The coarse graph of the navigable mask at about ``resolution_m`` per node
+    (``fine_label``: the components of ``nav``, if already computed). A block is a node
+    when any of its cells is navigable; neighbouring blocks are joined when two of their
+    cells are adjacent and navigable (see :func:`block_edges`)."""
     factor = max(1, round(resolution_m / info.resolution_m))
-    fine_label, _ = components(nav)
-    label, cinfo = coarsen_labels(fine_label, info, factor)
+    if fine_label is None:
+        fine_label, _ = components(nav)
     if factor > 1:
+        pooled, cinfo = coarsen_labels((fine_label > 0).astype(np.int32), info, factor)
         h_edge, v_edge = block_edges(nav, factor)
-        graph = grid_graph(label, cinfo, h_edge, v_edge)
+        graph = grid_graph(pooled, cinfo, h_edge, v_edge)
     else:
-        graph = grid_graph(label, cinfo)
-    return CoarseGraph(graph=graph, fine_label=fine_label, fine_info=info)
+        graph = grid_graph(fine_label, info)
+    return CoarseGraph(graph=graph, fine_label=fine_label, fine_info=info, factor=factor)
+
+
+def mask_components(d: FloatArray, comp_a: npt.ArrayLike, comp_b: npt.ArrayLike) -> FloatArray:
+    """``d`` with inf wherever the fine components differ or are 0 (no cell)."""
+    a = np.asarray(comp_a).reshape(-1, 1) if d.ndim == 2 else np.asarray(comp_a)
+    b = np.asarray(comp_b).reshape(1, -1) if d.ndim == 2 else np.asarray(comp_b)
+    return np.where((a == b) & (a > 0) & (b > 0), d, np.inf)
 
 
 def distances_from_node(graph: GridGraph, source: int, targets: IntArray) -> FloatArray:
@@ -342,30 +382,20 @@ def lattice_nodes(graph: GridGraph, spacing_m: float) -> IntArray:
     return np.flatnonzero((rc[:, 0] % step == 0) & (rc[:, 1] % step == 0)).astype(np.intp)
 
 
-def voronoi_pairwise(
-    graph: GridGraph, nodes: IntArray, seed_spacing_m: float = 0.5, corners: bool = True
-) -> FloatArray:
-    """The approximation D'(i, j) of the module docstring between the nodes (-1: not on
-    the graph, inf to everything else; 0 between entries on the same node)."""
-    k = nodes.shape[0]
-    out = np.full((k, k), np.inf)
-    np.fill_diagonal(out, 0.0)
-    on = np.flatnonzero(nodes >= 0)
-    if on.size == 0 or graph.n_nodes == 0:
-        return out
-    extra = [lattice_nodes(graph, seed_spacing_m)] if seed_spacing_m > 0 else []
-    if corners:
-        extra.append(corner_nodes(graph))
-    seeds = np.unique(np.concatenate([nodes[on], *extra]))
+def voronoi_dual(graph: GridGraph, seeds: IntArray) -> csr_matrix:
+    """The Voronoi-dual graph of the (sorted, unique) ``seeds``: one multi-source
+    Dijkstra labels every node with its nearest seed; every graph edge (u, v) between two
+    regions a, b is a path a -> u -> v -> b of length D(u) + |uv| + D(v), and the
+    shortest one weights the dual edge (a, b). Node i of the dual is ``seeds[i]``."""
     m = seeds.size
     dist, _pred, src = dijkstra(
         graph.csr, directed=True, indices=seeds, min_only=True, return_predecessors=True
     )
+    lut = np.full(graph.n_nodes, -1, dtype=np.intp)
+    lut[seeds] = np.arange(m)
     region = np.full(graph.n_nodes, -1, dtype=np.intp)
     reached = src >= 0
-    region[reached] = np.searchsorted(seeds, src[reached])
-
-    # Boundary edges: graph edges (each once) between different regions.
+    region[reached] = lut[src[reached]]
     keys: list[IntArray] = []
     lengths: list[FloatArray] = []
     for k in range(graph.forward.shape[1]):
@@ -376,25 +406,60 @@ def voronoi_pairwise(
             a, b = region[cross], rv[cross]
             keys.append(np.minimum(a, b) * m + np.maximum(a, b))
             lengths.append(dist[cross] + graph.forward_w[k] + dist[v[cross]])
-    if keys:
-        key = np.concatenate(keys)
-        length = np.concatenate(lengths)
-        order = np.argsort(key, kind="stable")
-        key, length = key[order], length[order]
-        first = np.ones(key.size, dtype=bool)
-        first[1:] = key[1:] != key[:-1]
-        starts = np.flatnonzero(first)
-        key, length = key[starts], np.minimum.reduceat(length, starts)
-        ia, ib = key // m, key % m
-        dual = csr_matrix(
-            (
-                np.concatenate([length, length]),
-                (np.concatenate([ia, ib]), np.concatenate([ib, ia])),
-            ),
-            shape=(m, m),
-        )
-    else:
-        dual = csr_matrix((m, m))
+    if not keys:
+        return csr_matrix((m, m))
+    key = np.concatenate(keys)
+    length = np.concatenate(lengths)
+    order = np.argsort(key, kind="stable")
+    key, length = key[order], length[order]
+    starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+    key, length = key[starts], np.minimum.reduceat(length, starts)
+    ia, ib = key // m, key % m
+    return csr_matrix(
+        (np.concatenate([length, length]), (np.concatenate([ia, ib]), np.concatenate([ib, ia]))),
+        shape=(m, m),
+    )
+
+
+def pairwise_seeds(
+    graph: GridGraph,
+    nodes: IntArray,
+    seed_spacing_m: float,
+    corners: bool,
+    corner_spacing_m: float = 0.0,
+) -> IntArray:
+    """The seeds of the pairwise pass: the nodes, a lattice every ``seed_spacing_m`` (0:
+    none) and the corner nodes, at most one per ``corner_spacing_m`` square (the
+    staircase of a slanted edge has a corner at every step)."""
+    extra = [lattice_nodes(graph, seed_spacing_m)] if seed_spacing_m > 0 else []
+    if corners:
+        c = corner_nodes(graph)
+        step = max(1, round(corner_spacing_m / graph.info.resolution_m))
+        if step > 1 and c.size:
+            rc = graph.rc[c] // step
+            _, first = np.unique(rc[:, 0] * (graph.info.cols + 1) + rc[:, 1], return_index=True)
+            c = c[first]
+        extra.append(c)
+    return np.unique(np.concatenate([nodes[nodes >= 0], *extra]))
+
+
+def voronoi_pairwise(
+    graph: GridGraph,
+    nodes: IntArray,
+    seed_spacing_m: float = 0.6,
+    corners: bool = True,
+    corner_spacing_m: float = 0.2,
+) -> FloatArray:
+    """The approximation D'(i, j) of the module docstring between the nodes (-1: not on
+    the graph, inf to everything else; 0 between entries on the same node)."""
+    k = nodes.shape[0]
+    out = np.full((k, k), np.inf)
+    np.fill_diagonal(out, 0.0)
+    on = np.flatnonzero(nodes >= 0)
+    if on.size == 0 or graph.n_nodes == 0:
+        return out
+    seeds = pairwise_seeds(graph, nodes, seed_spacing_m, corners, corner_spacing_m)
+    dual = voronoi_dual(graph, seeds)
     uniq, inverse = np.unique(nodes[on], return_inverse=True)
     at = np.searchsorted(seeds, uniq)
     d = dijkstra(dual, directed=True, indices=at)[:, at]

@@ -20,8 +20,10 @@ from common.grid.frontiers import FrontierCluster, extract_frontiers
 from common.grid.geodesic import (
     CoarseGraph,
     coarse_graph,
+    components,
     distances_from_node,
     exact_pairwise,
+    mask_components,
     voronoi_pairwise,
 )
 from common.grid.inflation import Circle, navigable
@@ -57,8 +59,26 @@ class GeometricMap:
         return navigable(self.cells, self.info.resolution_m, self.params.robot_radius_m)
 
     @cached_property
+    def labels(self) -> npt.NDArray[np.int32]:
+        """4-connected components of the navigable space (0: not navigable)."""
+        return components(self.nav)[0]
+
+    @cached_property
     def coarse(self) -> CoarseGraph:
-        return coarse_graph(self.nav, self.info, self.params.geodesic_resolution_m)
+        return coarse_graph(
+            self.nav, self.info, self.params.geodesic_resolution_m, fine_label=self.labels
+        )
+
+    @cached_property
+    def pairwise_coarse(self) -> CoarseGraph:
+        """The coarser graph of the pairwise distances (the same one when the two
+        resolutions agree)."""
+        p = self.params
+        if round(p.pairwise_resolution_m / self.info.resolution_m) == round(
+            p.geodesic_resolution_m / self.info.resolution_m
+        ):
+            return self.coarse
+        return coarse_graph(self.nav, self.info, p.pairwise_resolution_m, fine_label=self.labels)
 
     @property
     def escape_m(self) -> float:
@@ -70,14 +90,14 @@ class GeometricMap:
         """Label of the navigable component at (or, within ``escape_m``, next to) the
         point; 0 if none."""
         cell = nearest_cell(self.nav, self.info, xy_m, self.escape_m)
-        return 0 if cell is None else int(self.coarse.fine_label[cell])
+        return 0 if cell is None else int(self.labels[cell])
 
     def reachable(self, robot_xy_m: tuple[float, float]) -> BoolArray:
         """Navigable cells of the robot's component."""
         lab = self.component_at(robot_xy_m)
         if lab == 0:
             return np.zeros_like(self.nav)
-        return np.asarray(self.coarse.fine_label == lab, dtype=bool)
+        return np.asarray(self.labels == lab, dtype=bool)
 
     def frontiers(self, robot_xy_m: tuple[float, float] | None = None) -> list[FrontierCluster]:
         """Frontier pieces; with the robot position, waypoints are snapped to cells the
@@ -98,22 +118,36 @@ def distances_from(
 ) -> FloatArray:
     """Geodesic distances [m] from ``source_xy`` to each target (exact on the coarse
     graph; inf when unreachable). The source may lie in the inflation margin."""
-    targets = _points(targets_xy)
-    src = gmap.nodes(np.array([source_xy]), gmap.escape_m)[0]
-    return distances_from_node(gmap.coarse.graph, int(src), gmap.nodes(targets))
+    coarse = gmap.coarse
+    src, src_comp = coarse.locate(np.array([source_xy]), gmap.escape_m)
+    nodes, comp = coarse.locate(_points(targets_xy), SNAP_M)
+    d = distances_from_node(coarse.graph, int(src[0]), nodes)
+    return mask_components(d, np.full(nodes.shape[0], src_comp[0]), comp)
 
 
 def pairwise_distances(
     gmap: GeometricMap, points_xy: npt.ArrayLike, exact: bool = False
 ) -> FloatArray:
     """Symmetric (K, K) geodesic distances [m] between the points (inf: unreachable):
-    the one-pass approximation of :mod:`common.grid.geodesic`, or with ``exact`` one
-    Dijkstra per point on the coarse graph."""
-    nodes = gmap.nodes(_points(points_xy))
-    graph = gmap.coarse.graph
+    the one-pass approximation of :mod:`common.grid.geodesic` on the graph at
+    ``pairwise_resolution_m``, or with ``exact`` one Dijkstra per point on the graph at
+    ``geodesic_resolution_m``."""
+    coarse = gmap.coarse if exact else gmap.pairwise_coarse
+    nodes, comp = coarse.locate(_points(points_xy), SNAP_M)
+    graph = coarse.graph
     if exact:
-        return exact_pairwise(graph, nodes)
-    return voronoi_pairwise(graph, nodes)
+        d = exact_pairwise(graph, nodes)
+    else:
+        p = gmap.params
+        d = voronoi_pairwise(
+            graph,
+            nodes,
+            seed_spacing_m=p.pairwise_seed_spacing_m,
+            corner_spacing_m=p.pairwise_corner_spacing_m,
+        )
+    out = mask_components(d, comp, comp)
+    np.fill_diagonal(out, 0.0)
+    return out
 
 
 @dataclass(frozen=True)

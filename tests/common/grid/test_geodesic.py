@@ -19,6 +19,7 @@ from common.msgs import GridInfo
 
 P = GridParams()
 S = P.geodesic_resolution_m
+S_PAIR = P.pairwise_resolution_m
 
 
 def sample_points(gmap: GeometricMap, n: int, seed: int) -> np.ndarray:
@@ -59,8 +60,8 @@ def test_distances_match_exact_dijkstra_within_the_bound(seed: int) -> None:
     assert np.array_equal(pw, pw.T)
     ok = np.isfinite(pw_exact)
     d, e = pw[ok], pw_exact[ok]
-    assert np.all(d >= e - (2 * S + 0.03 * e))
-    assert np.all(d <= 1.25 * e + 2 * S)
+    assert np.all(d >= e - (2 * S_PAIR + 0.03 * e))
+    assert np.all(d <= 1.25 * e + 2 * S_PAIR)
     assert np.all(np.diag(pw) == 0.0)
 
 
@@ -69,9 +70,10 @@ def test_pairwise_is_an_upper_bound_of_the_coarse_distance() -> None:
     grid = explore(house, P, n_poses=30, seed=9)
     gmap = GeometricMap(np.array(grid.cells), grid.info, P)
     pts = sample_points(gmap, 25, 1)
-    nodes = gmap.nodes(pts)
-    approx = voronoi_pairwise(gmap.coarse.graph, nodes)
-    exact = pairwise_distances(gmap, pts, exact=True)
+    coarse = gmap.pairwise_coarse
+    nodes = coarse.nodes_for(pts, 1.0)
+    approx = voronoi_pairwise(coarse.graph, nodes)
+    exact = exact_pairwise(coarse.graph, nodes)
     ok = np.isfinite(exact)
     assert np.array_equal(np.isfinite(approx), ok)
     assert np.all(approx[ok] >= exact[ok] - 1e-9)
