@@ -10,6 +10,7 @@ BENCHMARKS: dict[str, str] = {
     "ltlf": "LTLf compiler against LTLf2DFA and MONA (issue: missions)",
     "geometry": "occupancy grid, frontiers, geodesic distances (issue: mapping)",
     "bus": "ping-pong latency of the Bus against raw zenoh; lockstep overhead",
+    "perception": "scene-graph prototypes against ground truth with the VLM stub",
 }
 
 

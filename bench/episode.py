@@ -85,7 +85,7 @@ def episode_environment(
             "COEXPLORE_CLOCK_MODE": "lockstep",
             "COEXPLORE_MAX_SIM_TIME_S": str(max_sim_time_s),
             "COEXPLORE_HOUSE": house,
-            "COEXPLORE_MISSION": mission,
+            "COEXPLORE_MISSION_FILE": mission,
             "COEXPLORE_PLACEHOLDERS": placeholders,
             "COEXPLORE_VLM_URL": f"http://127.0.0.1:{vlm_port}/v1",
             "COEXPLORE_VLM_HOST": "127.0.0.1",

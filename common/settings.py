@@ -32,6 +32,9 @@ class PlannerParams(BaseModel):
     lambda_penalty: float = 50.0
     gamma_m: float = 4.0
     cluster_radius_m: float = 2.0
+    #: Paths keep this much clearance [m] beyond the robot radius: the path follower
+    #: cuts corners, and the map's walls are a few centimetres thick.
+    clearance_margin_m: float = 0.12
 
 
 class ClockParams(BaseModel):

@@ -18,7 +18,8 @@ x-service: &service
     COEXPLORE_CLOCK__MAX_SIM_TIME_S: ${COEXPLORE_MAX_SIM_TIME_S:-600}
     COEXPLORE_BUS__CONNECT: '["${COEXPLORE_ROUTER:-tcp/router:7447}"]'
     COEXPLORE_VLM__URL: ${COEXPLORE_VLM_URL:-http://vlm_stub:8901/v1}
-    COEXPLORE_STATE_DIR: ${COEXPLORE_STATE_DIR:-/tmp/coexplore-state}
+    COEXPLORE_GRID__STATE_DIR: ${COEXPLORE_STATE_DIR:-/tmp/coexplore-state}
+    COEXPLORE_MISSION__STATE_DIR: ${COEXPLORE_STATE_DIR:-/tmp/coexplore-state}
 
 services:
   router:
@@ -71,7 +72,7 @@ services:
 
   perception:
     <<: *service
-    command: ["python", "-m", "services.perception", "--mission", "${COEXPLORE_MISSION:-missions/find_fridge.yaml}", "--placeholders", "${COEXPLORE_PLACEHOLDERS:-}"]
+    command: ["python", "-m", "services.perception", "--mission", "${COEXPLORE_MISSION_FILE:-missions/find_fridge.yaml}", "--placeholders", "${COEXPLORE_PLACEHOLDERS:-}"]
     depends_on:
       router:
         condition: service_healthy
@@ -86,7 +87,7 @@ services:
 
   mission:
     <<: *service
-    command: ["python", "-m", "services.mission", "--mission", "${COEXPLORE_MISSION:-missions/find_fridge.yaml}", "--placeholders", "${COEXPLORE_PLACEHOLDERS:-}"]
+    command: ["python", "-m", "services.mission", "--mission", "${COEXPLORE_MISSION_FILE:-missions/find_fridge.yaml}", "--placeholders", "${COEXPLORE_PLACEHOLDERS:-}"]
     depends_on:
       router:
         condition: service_healthy

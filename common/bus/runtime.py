@@ -79,7 +79,7 @@ class ServiceRuntime:
         settings: Settings,
         *,
         participants: Sequence[str] = (),
-        resend_after_s: float = 1.0,
+        resend_after_s: float = 0.5,
     ) -> None:
         self.service = service
         self.bus = bus
@@ -123,6 +123,12 @@ class ServiceRuntime:
         )
 
     async def _close(self) -> None:
+        release = getattr(self.service, "aclose", None)
+        if release is not None:
+            try:
+                await release()
+            except Exception:
+                log.exception("%s: closing failed", self.service.name)
         for task in self._tasks:
             task.cancel()
         for task in self._tasks:
@@ -164,9 +170,9 @@ class ServiceRuntime:
             state.max_seq = max(state.max_seq, header.seq)
             keep = state.spec.keep_last
             if keep is not None and len(state.received) > keep:
+                # Superseded by newer ones: what a keep-last input is for, not a loss.
                 for seq in sorted(state.received)[: len(state.received) - keep]:
                     del state.received[seq]
-                    self.counters["inbox_dropped"] += 1
             self._changed.set()
 
     async def _pump_watermarks(self, sub: Subscription) -> None:

@@ -92,5 +92,8 @@ class Service(Protocol):
         """(status, detail) for the health message: ``("ok", "")`` when all is well."""
         ...
 
+    # Optional: ``async def aclose(self) -> None`` releases what the service holds
+    # (HTTP clients, files); the runtime awaits it when the service stops.
+
 
 ServiceFactory = Callable[[Settings], Service]

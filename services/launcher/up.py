@@ -174,7 +174,7 @@ class Launcher:
                 "COEXPLORE_VLM_URL": vlm_url,
                 "COEXPLORE_VLM_HOST": "127.0.0.1",
                 "COEXPLORE_VLM_PORT": str(a.vlm_port),
-                "COEXPLORE_MISSION": str(a.mission),
+                "COEXPLORE_MISSION_FILE": str(a.mission),
                 "COEXPLORE_PLACEHOLDERS": a.placeholders,
                 "COEXPLORE_HOUSE": str(a.house),
                 "COEXPLORE_STATE_DIR": str(state_dir),
@@ -305,6 +305,10 @@ class Launcher:
         async for sample in sub:
             with contextlib.suppress(DecodeError):
                 msg = codec.decode(sample.payload, Health)
+                previous = self.health.get(msg.service)
+                if msg.status == "stopped" and previous is not None:
+                    # Keep how it was doing while it ran, with its final counters.
+                    msg = msg.model_copy(update={"status": previous.status})
                 self.health[msg.service] = msg
 
     async def _close_bus(self) -> None:
@@ -417,8 +421,8 @@ class Launcher:
         for name in LOCKSTEP_SERVICES:
             h = self.health.get(name)
             if h is not None:
-                counters = ", ".join(f"{k} {v}" for k, v in sorted(h.counters.items())) or "-"
-                lines.append(f"  {name:<11} {h.status:<9} {counters}")
+                counters = ", ".join(f"{k} {v}" for k, v in sorted(h.counters.items()) if v)
+                lines.append(f"  {name:<11} {h.status:<9} {counters or '-'}")
         lines.append("=" * 64)
         print("\n".join(lines), flush=True)
 

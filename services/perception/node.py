@@ -104,6 +104,10 @@ class PerceptionService:
     def queryables(self) -> dict[str, RequestHandler]:
         return {keys.scene_snapshot(self.robot): self._snapshot}
 
+    async def aclose(self) -> None:
+        """Release the VLM client's connections (the runtime calls it on the way out)."""
+        await self.client.aclose()
+
     def health_detail(self) -> tuple[str, str]:
         status, detail = self.client.health()
         missing = [c for c in self.mission_categories if c not in self.builder.related]

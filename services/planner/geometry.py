@@ -27,7 +27,12 @@ class PlanningGeometry:
         settings: Settings,
         forbidden: tuple[Circle, ...] = (),
     ) -> None:
-        self.gmap = GeometricMap(cells, info, settings.grid)
+        grid = settings.grid.model_copy(
+            update={
+                "robot_radius_m": settings.grid.robot_radius_m + settings.planner.clearance_margin_m
+            }
+        )
+        self.gmap = GeometricMap(cells, info, grid)
         self.info = info
         self.robot_xy_m = robot_xy_m
         self.forbidden = forbidden

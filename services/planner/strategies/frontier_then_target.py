@@ -25,10 +25,19 @@ FORBIDDEN_MARGIN_M = 0.25
 APPROACH_FRACTION = 0.6
 #: Dwell this much longer than τ [s]: the monitor needs τ of continuous presence.
 DWELL_MARGIN_S = 1.0
+#: A frontier waypoint closer than this [m] is where the robot already stands: going
+#: there shows nothing new (the lidar looks forward), so farther ones come first.
+NEAR_FRONTIER_M = 0.6
+#: Frontier waypoints within this distance [m] of a spot the robot has already reached
+#: are dormant (the space behind them could not be observed from there).
+DORMANT_RADIUS_M = 0.4
 
 
 class FrontierThenTarget:
     name = "frontier_then_target"
+
+    def __init__(self) -> None:
+        self.reached: list[tuple[float, float]] = []
 
     def decide(
         self, inputs: PlanningInputs, geometry: Geometry, settings: Settings
@@ -73,6 +82,10 @@ class FrontierThenTarget:
                             dwell_s=mission.dwell_s(atom) + DWELL_MARGIN_S,
                         )
                     )
+        robot = inputs.robot_xy_m
+        for x, y in inputs.frontiers_xy_m:
+            if np.hypot(x - robot[0], y - robot[1]) < DORMANT_RADIUS_M:
+                self.reached.append((float(x), float(y)))
         frontiers = [
             Waypoint(
                 kind="frontier",
@@ -83,8 +96,13 @@ class FrontierThenTarget:
                 label="frontier",
             )
             for x, y in inputs.frontiers_xy_m
+            if not any(np.hypot(x - rx, y - ry) < DORMANT_RADIUS_M for rx, ry in self.reached)
         ]
-        ordered = self._by_distance(targets, geometry) + self._by_distance(frontiers, geometry)
+        by_distance = self._by_distance(frontiers, geometry)
+        far_first = [w for w in by_distance if w.cost >= NEAR_FRONTIER_M] + [
+            w for w in by_distance if w.cost < NEAR_FRONTIER_M
+        ]
+        ordered = self._by_distance(targets, geometry) + far_first
         return PlanDecision(tuple(ordered), tuple(forbidden), tuple(notes))
 
     @staticmethod

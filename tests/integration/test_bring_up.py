@@ -1,0 +1,160 @@
+"""The bring-up end to end: the real processes over zenoh on loopback complete the default
+mission; the same seed gives the same trajectory twice and the same trajectory as the
+in-process run; Ctrl-C leaves no process and no zenoh shared-memory file behind."""
+
+from __future__ import annotations
+
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from bench.episode import run_in_process
+
+REPO = Path(__file__).resolve().parents[2]
+pytestmark = [pytest.mark.e2e, pytest.mark.zenoh, pytest.mark.slow]
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port: int = sock.getsockname()[1]
+        return port
+
+
+def coexplore_up(*extra: str, timeout_s: float = 240) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "services.launcher.cli",
+            "up",
+            "--port",
+            str(free_port()),
+            "--vlm-port",
+            str(free_port()),
+            *extra,
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+        check=False,
+    )
+
+
+def digest(output: str) -> str:
+    match = re.search(r"trajectory\s+([0-9a-f]{64})", output)
+    assert match, output[-3000:]
+    return match.group(1)
+
+
+def shm_files() -> set[str]:
+    shm = Path("/dev/shm")
+    return {p.name for p in shm.glob("*.zenoh")} if shm.exists() else set()
+
+
+@pytest.fixture(scope="module")
+def first_run() -> subprocess.CompletedProcess[str]:
+    return coexplore_up("--seed", "3")
+
+
+def test_default_mission_is_accomplished_by_separate_processes(
+    first_run: subprocess.CompletedProcess[str],
+) -> None:
+    assert first_run.returncode == 0, first_run.stdout[-4000:] + first_run.stderr[-2000:]
+    assert "outcome     ACCEPTED" in first_run.stdout
+    for name in ("sim_bridge", "mapping", "perception", "mission", "planner", "router"):
+        assert re.search(rf"^{name}\s+\|", first_run.stdout, re.M), f"no log line of {name}"
+
+
+def test_same_seed_same_trajectory_and_equal_to_in_process(
+    first_run: subprocess.CompletedProcess[str],
+) -> None:
+    second = coexplore_up("--seed", "3")
+    assert second.returncode == 0, second.stdout[-3000:]
+    assert digest(second.stdout) == digest(first_run.stdout)
+    in_process = run_in_process(seed=3)
+    assert in_process.summary is not None and in_process.summary.outcome == "accepted"
+    assert in_process.summary.trajectory_sha256 == digest(first_run.stdout)
+
+
+def test_ctrl_c_leaves_no_process_and_no_shared_memory_file() -> None:
+    before = shm_files()
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "services.launcher.cli",
+            "up",
+            "--port",
+            str(free_port()),
+            "--vlm-port",
+            str(free_port()),
+            "--max-sim-time",
+            "100000",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    assert proc.stdout is not None
+    children: set[int] = set()
+    deadline = time.monotonic() + 120
+    # Wait until the planner has started (the last service), then interrupt.
+    for line in proc.stdout:
+        if line.startswith("planner"):
+            break
+        assert time.monotonic() < deadline, "services never came up"
+    children = descendants(proc.pid)
+    assert len(children) >= 6
+    proc.send_signal(signal.SIGINT)
+    rest = proc.communicate(timeout=60)[0]
+    assert proc.returncode == 130, rest[-2000:]
+    alive = {pid for pid in children if Path(f"/proc/{pid}").exists() and not zombie(pid)}
+    assert not alive, f"left behind: {alive}"
+    assert shm_files() <= before
+
+
+def descendants(pid: int) -> set[int]:
+    found: set[int] = set()
+    frontier = {pid}
+    while frontier:
+        parent = frontier.pop()
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == parent:
+                child = int(stat.parent.name)
+                if child not in found:
+                    found.add(child)
+                    frontier.add(child)
+    return found
+
+
+def zombie(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "Z"
+    except OSError:
+        return False
+
+
+def test_help_documents_the_options() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "services.launcher.cli", "up", "--help"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    for option in ("--clock", "--seed", "--mission", "--house", "--only"):
+        assert option in out
