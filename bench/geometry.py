@@ -68,7 +68,9 @@ def make_case(n: int, seed: int, k: int = 60) -> Case:
     grid = explore(house, PARAMS, n_poses=max(30, n * n // 2500), seed=seed, fraction=0.65)
     r0, c0 = cell_of(grid.info, 1e-6, 1e-6)
     cells = np.array(grid.cells[r0 : r0 + n, c0 : c0 + n])
-    info = GridInfo(resolution_m=PARAMS.resolution_m, origin_x_m=0.0, origin_y_m=0.0, rows=n, cols=n)
+    info = GridInfo(
+        resolution_m=PARAMS.resolution_m, origin_x_m=0.0, origin_y_m=0.0, rows=n, cols=n
+    )
     gmap = GeometricMap(cells, info, PARAMS)
     rng = np.random.default_rng(seed)
     labels, _ = components(gmap.nav)
@@ -86,7 +88,8 @@ def make_case(n: int, seed: int, k: int = 60) -> Case:
 
 
 def timed(fn: Callable[[], T], repeat: int) -> tuple[T, float]:
-    """The result and the median wall time [ms] over ``repeat`` runs."""
+    """The result and the best wall time [ms] over ``repeat`` runs (the machine is
+    shared: the minimum is the least disturbed run)."""
     times = []
     result: T | None = None
     for _ in range(repeat):
@@ -94,7 +97,7 @@ def timed(fn: Callable[[], T], repeat: int) -> tuple[T, float]:
         result = fn()
         times.append((time.perf_counter() - t0) * 1e3)
     assert result is not None
-    return result, statistics.median(times)
+    return result, min(times)
 
 
 def peak_kib(fn: Callable[[], object]) -> float:
@@ -109,8 +112,17 @@ def peak_kib(fn: Callable[[], object]) -> float:
 # ---------------------------------------------------------------------- references
 
 
-def reference_integrate(grid_lo: FloatArray, info: GridInfo, x: float, y: float, yaw: float,
-                        amin: float, inc: float, rmax: float, ranges: FloatArray) -> None:
+def reference_integrate(
+    grid_lo: FloatArray,
+    info: GridInfo,
+    x: float,
+    y: float,
+    yaw: float,
+    amin: float,
+    inc: float,
+    rmax: float,
+    ranges: FloatArray,
+) -> None:
     """One beam at a time: cells along the beam, then the end cell (the plain way)."""
     res = info.resolution_m
     p = PARAMS
@@ -185,6 +197,16 @@ def errors(approx: FloatArray, exact: FloatArray) -> dict[str, float]:
     }
 
 
+def pairwise_within_bound(approx: FloatArray, exact: FloatArray) -> float:
+    """Share of the reachable pairs within the documented bound of
+    common/grid/geodesic.py (s = pairwise_resolution_m)."""
+    ok = np.isfinite(exact)
+    s = PARAMS.pairwise_resolution_m
+    d, e = approx[ok], exact[ok]
+    inside = (d >= e - (2 * s + 0.03 * e)) & (d <= 1.25 * e + 2 * s)
+    return float(np.mean(inside)) if inside.size else 1.0
+
+
 # ---------------------------------------------------------------------- figures
 
 
@@ -219,7 +241,9 @@ def bench_frontiers(case: Case, repeat: int) -> dict[str, Any]:
     gmap = GeometricMap(case.cells, case.info, PARAMS)
     reach = gmap.reachable(case.robot)
     clusters, ours = timed(lambda: extract_frontiers(case.cells, case.info, PARAMS, reach), repeat)
-    _, with_nav = timed(lambda: GeometricMap(case.cells, case.info, PARAMS).frontiers(case.robot), repeat)
+    _, with_nav = timed(
+        lambda: GeometricMap(case.cells, case.info, PARAMS).frontiers(case.robot), repeat
+    )
     ref_out, ref = timed(lambda: reference_frontiers(case.cells), repeat)
     return {
         "ms": ours,
@@ -234,7 +258,11 @@ def bench_frontiers(case: Case, repeat: int) -> dict[str, Any]:
 def bench_distances(case: Case, repeat: int, exact: FloatArray | None = None) -> dict[str, Any]:
     (row, pw), ours = timed(lambda: our_step(case), repeat)
     ours_kib = peak_kib(lambda: our_step(case))
-    out: dict[str, Any] = {"waypoints": int(case.waypoints.shape[0]), "ms": ours, "peak_kib": ours_kib}
+    out: dict[str, Any] = {
+        "waypoints": int(case.waypoints.shape[0]),
+        "ms": ours,
+        "peak_kib": ours_kib,
+    }
     if exact is None:
         return out
     t0 = time.perf_counter()
@@ -242,15 +270,18 @@ def bench_distances(case: Case, repeat: int, exact: FloatArray | None = None) ->
     ref_ms = (time.perf_counter() - t0) * 1e3
     ref_kib = peak_kib(lambda: exact_step(case))
     gmap = GeometricMap(case.cells, case.info, PARAMS)
+    coarse = gmap.pairwise_coarse
     plain = voronoi_pairwise(
-        gmap.coarse.graph, gmap.nodes(case.waypoints), seed_spacing_m=0.0, corners=False
+        coarse.graph, coarse.nodes_for(case.waypoints, 1.0), seed_spacing_m=0.0, corners=False
     )
     o_exact = greedy(exact[0, 1:], exact[1:, 1:], case.values)
     o_ours = greedy(row, pw, case.values)
     o_plain = greedy(row, plain, case.values)
 
     def prefix(a: list[int], b: list[int]) -> int:
-        return next((i for i, (x, y) in enumerate(zip(a, b, strict=False)) if x != y), min(len(a), len(b)))
+        return next(
+            (i for i, (x, y) in enumerate(zip(a, b, strict=False)) if x != y), min(len(a), len(b))
+        )
 
     out.update(
         {
@@ -259,6 +290,7 @@ def bench_distances(case: Case, repeat: int, exact: FloatArray | None = None) ->
             "exact_peak_kib": ref_kib,
             "robot_row_error": errors(row, exact[0, 1:]),
             "pairwise_error": errors(pw, exact[1:, 1:]),
+            "pairwise_within_bound": pairwise_within_bound(pw, exact[1:, 1:]),
             "plain_labelling_pairwise_error": errors(plain, exact[1:, 1:]),
             "greedy_first_same": o_exact[:1] == o_ours[:1],
             "greedy_order_same": o_exact == o_ours,
@@ -272,7 +304,12 @@ def bench_distances(case: Case, repeat: int, exact: FloatArray | None = None) ->
 def run(quick: bool) -> dict[str, Any]:
     houses = 1 if quick else 3
     repeat = 3 if quick else 7
-    results: dict[str, Any] = {"quick": quick, "sizes": {}, "growth_size": {}, "growth_waypoints": {}}
+    results: dict[str, Any] = {
+        "quick": quick,
+        "sizes": {},
+        "growth_size": {},
+        "growth_waypoints": {},
+    }
     for n in (500, 800):
         per_house = []
         for seed in range(houses):
@@ -307,7 +344,11 @@ def _median(items: list[dict[str, Any]], *path: str) -> float:
 
 
 def report(results: dict[str, Any]) -> str:
-    lines = ["geometry benchmark (medians over houses; references measured in the same run)", ""]
+    lines = [
+        "geometry benchmark (best of N runs, medians over houses; references measured in the"
+        " same run)",
+        "",
+    ]
     for n, items in results["sizes"].items():
         lines.append(f"{n}x{n} cells ({len(items)} houses)")
         lines.append(
@@ -346,19 +387,26 @@ def report(results: dict[str, Any]) -> str:
                 _median(items, "distances", "plain_labelling_pairwise_error", "rel_max"),
             )
         )
+        bound = _median(items, "distances", "pairwise_within_bound")
+        lines.append(f"  pairs within the documented pairwise bound: {100 * bound:.2f} %")
         first = sum(bool(i["distances"]["greedy_first_same"]) for i in items)
+        plain_key = "plain_labelling_greedy_common_prefix"
         same = sum(bool(i["distances"]["greedy_order_same"]) for i in items)
         lines.append(
             f"  greedy order (eq.10) first waypoint same {first}/{len(items)}, whole order same "
             f"{same}/{len(items)}, common prefix "
             f"{[i['distances']['greedy_common_prefix'] for i in items]}"
-            f" (plain labelling {[i['distances']['plain_labelling_greedy_common_prefix'] for i in items]})"
+            f" (plain labelling {[i['distances'][plain_key] for i in items]})"
         )
         lines.append("")
-    lines.append("growth with grid size (60 waypoints): " + ", ".join(
-        f"{n}: {v['ms']:.1f} ms" for n, v in results["growth_size"].items()))
-    lines.append("growth with waypoints (500x500):      " + ", ".join(
-        f"{k}: {v['ms']:.1f} ms" for k, v in results["growth_waypoints"].items()))
+    lines.append(
+        "growth with grid size (60 waypoints): "
+        + ", ".join(f"{n}: {v['ms']:.1f} ms" for n, v in results["growth_size"].items())
+    )
+    lines.append(
+        "growth with waypoints (500x500):      "
+        + ", ".join(f"{k}: {v['ms']:.1f} ms" for k, v in results["growth_waypoints"].items())
+    )
     d500 = _median(results["sizes"]["500"], "distances", "ms")
     d800 = _median(results["sizes"]["800"], "distances", "ms")
     scans = min(_median(v, "scans", "scans_per_s") for v in results["sizes"].values())

@@ -197,6 +197,7 @@ def grid_graph(
 
     neigh = np.empty((n, 8), dtype=np.int32)
     ok = np.empty((n, 8), dtype=bool)
+    counts = np.zeros(n, dtype=np.int64)
     for k, (dr, dc) in enumerate(_OFFSETS):
         if dr == 0:
             allowed = horiz(0, dc)
@@ -204,10 +205,11 @@ def grid_graph(
             allowed = vert(dr, 0)
         else:
             allowed = vert(dr, 0) & horiz(dr, dc) & horiz(0, dc) & vert(dr, dc)
-        ok[:, k] = allowed[is_node]
+        column = allowed[is_node]
+        ok[:, k] = column
+        counts += column  # (a row sum of a narrow bool array is slow in numpy)
         neigh[:, k] = pad_node[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols][is_node]
     weights = np.array([res * _SQRT2 if dr and dc else res for dr, dc in _OFFSETS])
-    counts = ok.sum(axis=1)
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
     indices = neigh[ok]
@@ -235,12 +237,14 @@ def block_edges(nav: BoolArray, factor: int) -> tuple[BoolArray, BoolArray]:
     cr, cc = -(-rows // f), -(-cols // f)
     padded = np.zeros((cr * f, cc * f), dtype=bool)
     padded[:rows, :cols] = nav
-    left = padded[:, f - 1 :: f][:, : cc - 1]
-    right = padded[:, f::f][:, : cc - 1]
-    h_edge: BoolArray = np.asarray((left & right).reshape(cr, f, cc - 1).any(axis=1))
-    top = padded[f - 1 :: f, :][: cr - 1]
-    bottom = padded[f::f, :][: cr - 1]
-    v_edge: BoolArray = np.asarray((top & bottom).reshape(cr - 1, cc, f).any(axis=2))
+    across = padded[:, f - 1 :: f][:, : cc - 1] & padded[:, f::f][:, : cc - 1]
+    h_edge = across[0::f].copy()
+    for i in range(1, f):
+        h_edge |= across[i::f]
+    down = padded[f - 1 :: f, :][: cr - 1] & padded[f::f, :][: cr - 1]
+    v_edge = down[:, 0::f].copy()
+    for i in range(1, f):
+        v_edge |= down[:, i::f]
     return h_edge, v_edge
 
 

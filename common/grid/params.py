@@ -52,6 +52,9 @@ class GridParams(BaseModel):
     path_simplify_m: float = 0.05
     #: The mapping service publishes a full snapshot every this many seconds [s].
     snapshot_period_s: float = 2.0
+    #: ... and recomputes the frontiers at most every this many seconds [s] (the planner
+    #: runs at 2 Hz); in between it republishes the last list.
+    frontier_period_s: float = 0.5
     #: Side of a square delta tile [cells]; the grid grows in whole tiles.
     tile_cells: int = 32
     #: Directory where the mapping service persists its map to survive a restart

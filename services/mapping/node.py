@@ -5,7 +5,8 @@ Each tick the service integrates every scan of the tick in order, then publishes
 ``map/grid`` a :class:`GridSnapshot` (on the first tick and every
 ``grid.snapshot_period_s``) or a :class:`GridDelta` of the tiles changed since the
 previous grid message (its ``base_seq``), and on ``map/frontiers`` the frontier pieces
-with the known areas. ``map/snapshot`` answers a :class:`SnapshotRequest` with the grid as
+with the known areas (recomputed at most every ``grid.frontier_period_s`` when the grid
+changed). ``map/snapshot`` answers a :class:`SnapshotRequest` with the grid as
 of the last grid message (same ``seq``), so a consumer that missed a delta or restarted
 catches up.
 
@@ -34,6 +35,7 @@ from common.codec import DecodeError, decode, encode
 from common.grid.geometric_map import GeometricMap
 from common.grid.occupancy import OccupancyGrid
 from common.msgs import (
+    Frontier,
     FrontierList,
     GridDelta,
     GridSnapshot,
@@ -147,7 +149,8 @@ class MappingService:
         self._published_version = -1
         self._last_snapshot_s = -float("inf")
         self._frontiers_version = -1
-        self._frontiers: FrontierList | None = None
+        self._frontiers_s = -float("inf")
+        self._frontier_msgs: tuple[Frontier, ...] = ()
         self._robot_xy: tuple[float, float] | None = None
 
     # -- map/snapshot ------------------------------------------------------------------
@@ -211,28 +214,32 @@ class MappingService:
         self._last_header = header
 
     def _publish_frontiers(self, ctx: TickContext) -> None:
-        key = keys.frontiers(self.robot)
-        if self._frontiers is None or self._frontiers_version != self.grid.version:
-            gmap = GeometricMap(np.array(self.grid.cells), self.grid.info, self.params)
+        stale = self._frontiers_version != self.grid.version
+        due = ctx.stamp_s - self._frontiers_s >= self.params.frontier_period_s
+        if self._frontiers_s == -float("inf") or (stale and due):
+            self._frontiers_s = ctx.stamp_s
+            self._frontiers_version = self.grid.version
+            gmap = GeometricMap(self.grid.cells, self.grid.info, self.params)
             clusters = gmap.frontiers(self._robot_xy) if self.grid.info.rows else []
-            area = self.grid.known_area()
-            self._frontiers = FrontierList(
+            self._frontier_msgs = tuple(c.to_msg() for c in clusters)
+        key = keys.frontiers(self.robot)
+        area = self.grid.known_area()
+        ctx.publish(
+            key,
+            FrontierList(
                 header=ctx.header(key),
-                frontiers=tuple(c.to_msg() for c in clusters),
+                frontiers=self._frontier_msgs,
                 known_free_m2=area.free_m2,
                 known_m2=area.known_m2,
-            )
-            self._frontiers_version = self.grid.version
-        else:
-            self._frontiers = self._frontiers.model_copy(update={"header": ctx.header(key)})
-        ctx.publish(key, self._frontiers)
+            ),
+        )
 
     def health_detail(self) -> tuple[str, str]:
         area = self.grid.known_area()
         return (
             "ok",
             f"{self.grid.scans_integrated} scans, {area.known_m2:.1f} m^2 known, "
-            f"{len(self._frontiers.frontiers) if self._frontiers else 0} frontiers",
+            f"{len(self._frontier_msgs)} frontiers",
         )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 from collections import Counter
 from pathlib import Path
@@ -194,3 +195,28 @@ def test_build_takes_the_state_dir_argument(tmp_path: Path) -> None:
     service = build(Settings(), parser.parse_args(["--state-dir", str(tmp_path)]))
     assert service.params.state_dir == str(tmp_path)
     assert build(Settings(), parser.parse_args([])).store is None
+
+
+async def test_frontiers_follow_the_map_at_the_frontier_period() -> None:
+    house = synthetic_house(200, 200, seed=3)
+    service = MappingService(settings())
+    driver = Driver(service)
+    poses = trajectory(house, 40)
+    recomputed = []
+    last: tuple[object, ...] | None = None
+    for tick in range(12):
+        outbox = await driver.tick(tick, [scan_at(house, tick, *poses[tick])])
+        (fl,) = [m for k, m in outbox if k == keys.frontiers(ROBOT)]
+        assert isinstance(fl, FrontierList)
+        assert fl.known_m2 == service.grid.known_area().known_m2
+        if fl.frontiers != last:
+            recomputed.append(tick)
+        last = fl.frontiers
+        if tick % 5 == 0:  # recomputed on this tick: every waypoint is a free cell
+            info = service.grid.info
+            for f in fl.frontiers:
+                row = int((f.y_m - info.origin_y_m) / info.resolution_m)
+                col = int((f.x_m - info.origin_x_m) / info.resolution_m)
+                assert service.grid.cells[row, col] == 0
+    assert recomputed[0] == 0
+    assert all(b - a >= 5 for a, b in itertools.pairwise(recomputed))
