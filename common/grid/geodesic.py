@@ -42,8 +42,13 @@ Error of the pairwise approximation, with d the coarse-graph distance:
 
 Against the exact fine-grid distance the coarse graph itself adds the snapping of both
 ends to block centres (<= s*sqrt(2)/2 each) and the 8-connected metric on blocks instead
-of cells (it may cut through a pinch narrower than a block): the tests hold
-``|d_coarse - d_fine| <= 2 s + 0.03 d_fine`` (s = 0.1 m) for the robot row.
+of cells: the tests hold ``|d_coarse - d_fine| <= 2 s + 0.03 d_fine`` (s = 0.1 m) for
+the robot row. One exception to the lower bounds: where a sliver of non-navigable cells
+thinner than a block separates two parts of one component, a block holds cells of both
+sides and the coarse graph cuts through, so two points close to either side of the sliver
+get a distance shorter than the fine one (never an unreachable pair made reachable:
+components come from the fine grid). ``bench/geometry.py`` reports the share of pairs
+within the bounds (all but a handful of pairs next to slivers).
 """
 
 from __future__ import annotations

@@ -176,8 +176,10 @@ class OccupancyGrid:
         tile_m = tile * res
         margin = self.params.grow_margin_m
         if rows and cols:
-            r0, c0 = cell_of(self.info, x_min_m, y_min_m)
-            r1, c1 = cell_of(self.info, x_max_m, y_max_m)
+            c0 = math.floor((x_min_m - self._ox) / res)
+            r0 = math.floor((y_min_m - self._oy) / res)
+            c1 = math.floor((x_max_m - self._ox) / res)
+            r1 = math.floor((y_max_m - self._oy) / res)
             if r0 >= 0 and c0 >= 0 and r1 < rows and c1 < cols:
                 return False
             # Whole tiles to add on each side.
@@ -279,20 +281,26 @@ class OccupancyGrid:
         starts = np.cumsum(counts) - counts
         t = (np.arange(total, dtype=np.intp) - np.repeat(starts, counts)).astype(np.float32)
         t *= np.float32(step)
+        # The samples lie in the box of the robot and the beam ends (plus a cell for
+        # rounding): mark only that box, not the whole window.
+        ex, ey = lx + cos_a * length, ly + sin_a * length
+        bx0 = max(0, math.floor(min(lx, float(ex.min()))) - 1)
+        by0 = max(0, math.floor(min(ly, float(ey.min()))) - 1)
+        bx1 = min(wc - 1, math.floor(max(lx, float(ex.max()))) + 1)
+        by1 = min(wc - 1, math.floor(max(ly, float(ey.max()))) + 1)
+        bw = bx1 - bx0 + 1
         sx = (np.float32(lx) + cos_a.astype(np.float32)[owner] * t).astype(np.intp)
         sy = (np.float32(ly) + sin_a.astype(np.float32)[owner] * t).astype(np.intp)
-        flat_seen = sy * wc + sx
+        flat_seen = (sy - by0) * bw + (sx - bx0)
         # Hit cells: the end point of each beam that hit something.
-        hx = (lx + cos_a[hit_sel] * length[hit_sel]).astype(np.intp)
-        hy = (ly + sin_a[hit_sel] * length[hit_sel]).astype(np.intp)
-        flat_hit = hy * wc + hx
+        flat_hit = (ey[hit_sel].astype(np.intp) - by0) * bw + (ex[hit_sel].astype(np.intp) - bx0)
 
-        mark = np.zeros(wc * wc, dtype=np.int8)
+        mark = np.zeros((by1 - by0 + 1) * bw, dtype=np.int8)
         mark[flat_seen] = 1
         mark[flat_hit] = 2
         touched = np.flatnonzero(mark)
         kind = mark[touched]
-        gidx = (touched // wc + r0) * cols + (touched % wc + c0)
+        gidx = (touched // bw + by0 + r0) * cols + (touched % bw + bx0 + c0)
         lo_flat = self._log_odds.reshape(-1)
         values = lo_flat[gidx]
         values += np.where(kind == 2, np.float32(p.log_odds_hit), np.float32(p.log_odds_miss))
