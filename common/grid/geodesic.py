@@ -34,9 +34,9 @@ Error of the pairwise approximation, with d the coarse-graph distance:
 * ``D'(i, j) = d(i, j)`` when a shortest path only crosses the regions of w_i and w_j.
 * In general, if a shortest path crosses the regions of seeds k, entering each at a_k,
   ``D'(i, j) <= d(i, j) + 2 * sum_k D(a_k)`` (the detour to the seed and back). In open
-  space the lattice makes the detours vanish (a path through a square lattice of seeds
-  has exactly the octile length), and the corner seeds sit where shortest paths turn, so
-  the detours that remain are small: against exact fine-grid Dijkstra, D' is ~3-5 % long
+  space the lattice keeps the detours small (a path along a square lattice of seeds has
+  the octile length; in an empty 10 m room D' stays within 0.3 m of d, tested), and the
+  corner seeds sit where shortest paths turn: against exact fine-grid Dijkstra, D' is ~3-5 % long
   on average on the synthetic houses of ``bench/geometry.py``, and the tests hold
   ``d_fine - (2s + 0.03 d_fine) <= D' <= 1.25 d_fine + 2s`` (s = 0.2 m).
 

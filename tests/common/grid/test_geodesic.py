@@ -110,3 +110,16 @@ def test_a_door_connects_the_rooms_at_the_length_of_the_detour() -> None:
     exact = exact_fine(gmap, np.array([a, b]))[0, 1]
     assert np.isfinite(d) and d > 3.0
     assert abs(d - exact) <= 2 * S + 0.03 * exact
+
+
+def test_pairwise_in_an_empty_room_stays_close_to_the_coarse_distance() -> None:
+    cells = np.zeros((200, 200), dtype=np.int8)
+    cells[:2, :] = cells[-2:, :] = cells[:, :2] = cells[:, -2:] = OCCUPIED
+    info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=200, cols=200)
+    gmap = GeometricMap(cells, info, P)
+    pts = np.random.default_rng(0).uniform(0.5, 9.5, (30, 2))
+    approx = pairwise_distances(gmap, pts)
+    coarse = gmap.pairwise_coarse
+    exact = exact_pairwise(coarse.graph, coarse.nodes_for(pts, 1.0))
+    assert np.all(approx >= exact - 1e-9)
+    assert np.all(approx <= exact + 0.3)
