@@ -145,9 +145,17 @@ def test_snapshot_then_deltas_rebuild_the_grid_through_the_codec() -> None:
     for seq in range(12):
         x, y = rng.uniform(0.5, 5.5), rng.uniform(0.5, 4.5)
         if seq == 8:
-            x, y = 15.0, 12.0  # far away: the grid grows
+            x, y = 15.0, 12.0  # far away: the grid grows up and right
+        if seq == 10:
+            x, y = -12.0, -9.0  # ... and down and left (the origin moves)
         amin, inc, ranges = simulate_scan(house, x, y, float(rng.uniform(-3, 3)))
+        if seq == 10:
+            ranges = np.full_like(ranges, np.inf)  # outside the house: free space
+        before = grid.info
         grid.integrate_ranges(x, y, 0.0, amin, inc, 4.0, ranges)
+        if seq == 10:
+            assert grid.info.origin_x_m < before.origin_x_m
+            assert grid.info.origin_y_m < before.origin_y_m
         msg: GridSnapshot | GridDelta
         if seq == 0:
             msg = grid.to_snapshot(header(seq))
