@@ -38,7 +38,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"coexplore: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
         return 2
     module = importlib.import_module(COMMANDS[name][0])
-    code: int = module.main(rest)
+    try:
+        code: int = module.main(rest)
+    except BrokenPipeError:
+        # The reader went away (`coexplore mission check F | head`): not an error.
+        sys.stderr.close()
+        return 0
     return code
 
 

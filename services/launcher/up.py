@@ -219,13 +219,18 @@ class Launcher:
             start_new_session=True,  # Ctrl-C reaches the launcher only; it stops them in order
             preexec_fn=_die_with_parent,
         )
+        if not self.args.quiet:
+            print(
+                f"{spec.name:<10} | started: {' '.join(spec.command)} (pid {process.pid})",
+                flush=True,
+            )
         reader = asyncio.create_task(self._echo(spec.name, process))
         self.children[spec.name] = Child(spec, process, reader)
         self._tasks.append(asyncio.create_task(self._watch_exit(spec.name, process)))
 
     async def _echo(self, name: str, process: asyncio.subprocess.Process) -> None:
         assert process.stdout is not None
-        width = max(len(n) for n in ("sim_bridge", "perception", name))
+        width = max(10, len(name))
         async for raw in process.stdout:
             if not self.args.quiet:
                 line = raw.decode(errors="replace").rstrip()

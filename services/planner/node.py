@@ -17,7 +17,7 @@ import numpy as np
 from common import keys
 from common.bus.service import Input, RequestHandler, TickContext
 from common.grid.occupancy import GridAssembler
-from common.ltlf.dfa import Dfa, Edge
+from common.ltlf.dfa import Dfa, dfa_from_msg
 from common.msgs import (
     DfaMsg,
     FrontierList,
@@ -41,19 +41,6 @@ from services.planner.world_model import MissionView, PlanningInputs
 STRATEGIES: dict[str, type[FrontierThenTarget]] = {"frontier_then_target": FrontierThenTarget}
 #: A new goal within this distance [m] of the current one is the same goal.
 SAME_GOAL_M = 0.3
-
-
-def dfa_of(msg: DfaMsg) -> Dfa:
-    """The automaton carried by a ``mission/dfa`` message."""
-    per_source: list[list[Edge]] = [[] for _ in range(msg.n_states)]
-    for edge in msg.edges:
-        per_source[edge.source].append(Edge(target=edge.target, cubes=edge.cubes))
-    return Dfa(
-        atoms=msg.atoms,
-        initial=msg.initial,
-        accepting=frozenset(msg.accepting),
-        edges=tuple(tuple(edges) for edges in per_source),
-    )
 
 
 class PlannerService:
@@ -107,7 +94,10 @@ class PlannerService:
             self.scene = scene
         dfa = ctx.latest(keys.mission_dfa(r))
         if isinstance(dfa, DfaMsg):
-            self.dfa_msg, self.dfa = dfa, dfa_of(dfa)
+            try:
+                self.dfa_msg, self.dfa = dfa, dfa_from_msg(dfa)
+            except ValueError:
+                ctx.counters["malformed_dfa"] += 1
         state = ctx.latest(keys.mission_state(r))
         if isinstance(state, MissionState):
             self.state = state
