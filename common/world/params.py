@@ -59,8 +59,12 @@ class BaseParams(BaseModel):
     alpha_max_radps2: float = 4.0
     #: robot footprint radius (a disc) [m]
     radius_m: float = 0.18
-    #: pure-pursuit lookahead distance [m]
-    lookahead_m: float = 0.4
+    #: pure-pursuit lookahead, along the path from the robot's projection on it [m]
+    lookahead_m: float = 0.2
+    #: turn in place when the lookahead point is further off the heading than this [rad]
+    turn_in_place_rad: float = 0.5
+    #: after a collision, try the same goal again after this long [s]
+    blocked_retry_s: float = 1.0
     #: the goal is reached within this distance of the path's last point [m]
     goal_tolerance_m: float = 0.15
     #: standard deviation of the noise on the reported pose, per axis [m]

@@ -3,15 +3,19 @@ base limited to 0.6 m/s and 1.5 rad/s).
 
 The follower is pure pursuit (Coulter, "Implementation of the Pure Pursuit Path Tracking
 Algorithm", CMU-RI-TR-92-01, 1992): steer on the arc through the path point one lookahead
-distance ahead of the robot's projection on the path. The robot turns in place when that
-point is more than 60° off its heading, slows down to stop at the last point, and then
-stays there ``dwell_s`` seconds. Velocities and accelerations are clipped to the limits.
+distance ahead (along the path) of the robot's projection on it. The robot turns in place
+when that point is more than ``turn_in_place_rad`` off its heading, slows down to stop at
+the last point, and then stays there ``dwell_s`` seconds. Velocities and accelerations
+are clipped to the limits.
 
 The robot is a disc of ``radius_m``. Motion is integrated in sub-steps of at most 20 ms
-(1.2 cm at full speed, a quarter of a cell), and a sub-step that would bring the disc
-closer to the true occupancy than its radius is refused: the base stops, reports a
-collision and abandons the goal until a different goal arrives. The robot therefore never
-passes through a wall.
+(1.2 cm at full speed, a quarter of a cell), and a sub-step that would bring the disc's
+centre closer than its radius to the centre of a blocked cell of the true occupancy is
+refused (the grid convention of navigable space, so a path through navigable cells is
+free): the base stops and reports a collision (once per contact), waits
+``blocked_retry_s`` and tries again (a different goal is taken at once). The robot
+therefore never passes through a wall. Paths planned with a margin of a few centimetres
+over the radius are followed without contact (pure pursuit cuts corners a little).
 """
 
 from __future__ import annotations
@@ -31,7 +35,8 @@ from common.world.params import BaseParams
 BaseStatus = Literal["idle", "following", "dwelling", "done", "blocked", "stopped"]
 
 _SUBSTEP_S = 0.02
-_TURN_IN_PLACE_RAD = math.pi / 3.0
+#: A contact ends when the robot is this much farther than its radius from obstacles.
+_CONTACT_RELEASE_M = 0.03
 #: How many segments ahead of the current one the projection may jump.
 _PROGRESS_WINDOW = 50
 
@@ -65,13 +70,13 @@ def wrap_angle(angle_rad: float) -> float:
 
 
 def clearance_map(house: House) -> npt.NDArray[np.float64]:
-    """Per cell, the distance (m) from the cell centre to the nearest blocked cell's edge
-    (negative inside blocked cells)."""
+    """Per cell, the distance (m) from its centre to the centre of the nearest blocked cell
+    (0 on blocked cells): the occupancy-grid convention, in which a disc of radius r fits
+    at a cell when no blocked cell centre lies within r (as navigable space is computed
+    from a map)."""
     res = house.resolution_m
     free = ~house.occupancy
-    outside = np.asarray(distance_transform_edt(free), dtype=np.float64) * res - res / 2.0
-    inside = np.asarray(distance_transform_edt(~free), dtype=np.float64) * res - res / 2.0
-    return np.where(free, outside, -inside)
+    return np.asarray(distance_transform_edt(free), dtype=np.float64) * res
 
 
 @dataclass
@@ -80,6 +85,8 @@ class _Follow:
     path: npt.NDArray[np.float64]
     tail_m: npt.NDArray[np.float64]  # per point, the path length from it to the end
     progress: int = 0
+    arc_m: float = 0.0  # path length from the start to the robot's projection
+    blocked_s: float = 0.0
     dwell_elapsed_s: float = 0.0
     status: BaseStatus = "following"
 
@@ -147,6 +154,11 @@ class DiffDriveBase:
     # -- control --------------------------------------------------------------------------
     def _command(self, h_s: float) -> tuple[float, float]:
         follow = self._follow
+        if follow is not None and follow.status == "blocked":
+            # Like a controller's recovery: try the same goal again after a while.
+            follow.blocked_s += h_s
+            if follow.blocked_s >= self.params.blocked_retry_s - 1e-9:
+                follow.status, follow.blocked_s = "following", 0.0
         if follow is None or follow.status in ("stopped", "blocked", "done", "idle"):
             return 0.0, 0.0
         p = self.params
@@ -159,18 +171,19 @@ class DiffDriveBase:
                 follow.status = "done"
             return 0.0, 0.0
         remaining = self._advance(follow, path)
+        follow.arc_m = float(follow.tail_m[0]) - remaining
         if dist_goal <= p.goal_tolerance_m and remaining <= p.goal_tolerance_m + 1e-9:
             # Arrived: brake (the braking profile stops it near the last point), then dwell.
             if abs(self.v_mps) < 1e-9 and abs(self.w_radps) < 1e-9:
                 follow.status = "dwelling" if follow.goal.dwell_s > 0.0 else "done"
             return 0.0, 0.0
-        tx, ty = self._lookahead_point(follow, path)
+        tx, ty = self._carrot(follow, path, follow.arc_m + p.lookahead_m)
         dx, dy = tx - self.x_m, ty - self.y_m
         ld = math.hypot(dx, dy)
         if ld < 1e-9:
             return 0.0, 0.0
         alpha = wrap_angle(math.atan2(dy, dx) - self.yaw_rad)
-        if abs(alpha) > _TURN_IN_PLACE_RAD:
+        if abs(alpha) > p.turn_in_place_rad:
             return 0.0, math.copysign(p.w_max_radps, alpha)
         # Brake to stop at the goal: v <= sqrt(2 a d), and creep in the last centimetres.
         v = min(p.v_max_mps, math.sqrt(2.0 * p.a_max_mps2 * max(remaining, 0.0)))
@@ -204,32 +217,22 @@ class DiffDriveBase:
         rest = math.sqrt(float(seg2[k])) * (1.0 - float(s[k]))
         return rest + float(follow.tail_m[lo + k + 1])
 
-    def _lookahead_point(
-        self, follow: _Follow, path: npt.NDArray[np.float64]
+    def _carrot(
+        self, follow: _Follow, path: npt.NDArray[np.float64], arc_m: float
     ) -> tuple[float, float]:
-        """The first path point at least ``lookahead_m`` from the robot, searching from the
-        current segment; the last point when the whole rest is closer."""
-        lookahead = self.params.lookahead_m
-        n = path.shape[0]
-        for i in range(follow.progress, n - 1):
-            ax, ay = path[i]
-            bx, by = path[i + 1]
-            # Intersect the segment with the circle of radius lookahead around the robot.
-            dx, dy = bx - ax, by - ay
-            fx, fy = ax - self.x_m, ay - self.y_m
-            a = dx * dx + dy * dy
-            if a < 1e-18:
-                continue
-            b = 2.0 * (fx * dx + fy * dy)
-            c = fx * fx + fy * fy - lookahead * lookahead
-            disc = b * b - 4.0 * a * c
-            if disc < 0.0:
-                continue
-            root = math.sqrt(disc)
-            t2 = (-b + root) / (2.0 * a)
-            if 0.0 <= t2 <= 1.0:
-                return float(ax + t2 * dx), float(ay + t2 * dy)
-        return float(path[-1, 0]), float(path[-1, 1])
+        """The path point ``arc_m`` along the path from its start (the last point beyond)."""
+        total = float(follow.tail_m[0])
+        if path.shape[0] == 1 or arc_m >= total:
+            return float(path[-1, 0]), float(path[-1, 1])
+        cum = total - follow.tail_m  # path length from the start to each point
+        i = int(np.searchsorted(cum, arc_m, side="right")) - 1
+        i = min(max(i, 0), path.shape[0] - 2)
+        seg = cum[i + 1] - cum[i]
+        t = 0.0 if seg < 1e-12 else (arc_m - cum[i]) / seg
+        return (
+            float(path[i, 0] + t * (path[i + 1, 0] - path[i, 0])),
+            float(path[i, 1] + t * (path[i + 1, 1] - path[i, 1])),
+        )
 
     # -- motion ---------------------------------------------------------------------------
     def _integrate(self, h_s: float, v_cmd: float, w_cmd: float) -> None:
@@ -246,7 +249,7 @@ class DiffDriveBase:
         if v != 0.0:
             now = self.clearance_at(self.x_m, self.y_m)
             new = self.clearance_at(nx, ny)
-            if new < p.radius_m and new < now - 1e-9:
+            if new < p.radius_m - 1e-9 and new < now - 1e-9:
                 # Bumper: refuse the step, stop, report once per contact.
                 if not self._in_contact:
                     self.collisions += 1
@@ -257,7 +260,8 @@ class DiffDriveBase:
                 if self._follow is not None:
                     self._follow.status = "blocked"
                 return
-            self._in_contact = False
+            if new >= p.radius_m + _CONTACT_RELEASE_M:
+                self._in_contact = False  # clear of the obstacle: the next touch counts
             self.distance_m += math.hypot(nx - self.x_m, ny - self.y_m)
             self.x_m, self.y_m = nx, ny
         self.yaw_rad = wrap_angle(self.yaw_rad + w * h_s)

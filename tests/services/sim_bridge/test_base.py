@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from common.world.fixtures import one_room_house, two_room_house
+from common.world.house import House
 from common.world.params import BaseParams
 from services.sim_bridge.base import BaseGoal, DiffDriveBase
 
@@ -151,3 +152,68 @@ def test_never_passes_through_walls(points: list[tuple[float, float]], yaw: floa
     # Leaving the living room means going through the door (near the top of the wall).
     if HOUSE.room_at(base.x_m, base.y_m) != start_room:
         assert base.distance_m > 3.0
+
+
+def test_collision_retry_does_not_count_twice() -> None:
+    base = _base(3.0, 1.8)
+    goal = BaseGoal(np.array([[3.0, 1.8], [7.0, 1.8]]), goal_id=1)
+    _run(base, goal, 20.0)
+    assert base.status == "blocked" and base.collisions == 1
+    for _ in range(round(3 * PARAMS.blocked_retry_s / 0.1)):
+        base.step(0.1, goal)
+    assert base.collisions == 1
+    assert base.x_m < 5.0 - PARAMS.radius_m + 0.05
+
+
+def _grid_path(house: House, margin_m: float, start: tuple[int, int], goal: tuple[int, int]):  # type: ignore[no-untyped-def]
+    """A shortest 8-connected path through the cells whose centre is farther than
+    radius + margin from every blocked cell centre (a planner's navigable space)."""
+    from collections import deque
+
+    from scipy import ndimage
+
+    nav = ndimage.distance_transform_edt(~house.occupancy) * house.resolution_m
+    nav = nav > PARAMS.radius_m + margin_m
+    rows, cols = nav.shape
+    prev = {start: start}
+    queue = deque([start])
+    while queue:
+        cell = queue.popleft()
+        if cell == goal:
+            break
+        r, c = cell
+        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)):
+            nxt = (r + dr, c + dc)
+            if 0 <= nxt[0] < rows and 0 <= nxt[1] < cols and nav[nxt] and nxt not in prev:
+                prev[nxt] = cell
+                queue.append(nxt)
+    if goal not in prev:
+        return None
+    path = [goal]
+    while path[-1] != start:
+        path.append(prev[path[-1]])
+    return np.array([house.cell_centre(r, c) for r, c in reversed(path)])
+
+
+def test_follows_grid_paths_planned_with_a_small_margin_without_contact() -> None:
+    from common.world.generator import generate_house
+    from common.world.reachability import robot_free_mask
+
+    followed = 0
+    for seed in (0, 3):
+        house = generate_house(seed)
+        free = robot_free_mask(house, 0.25)
+        rr, cc = np.nonzero(free)
+        rng = np.random.default_rng(seed)
+        for _ in range(4):
+            a, b = rng.choice(rr.size, 2, replace=False)
+            path = _grid_path(house, 0.02, (int(rr[a]), int(cc[a])), (int(rr[b]), int(cc[b])))
+            if path is None:
+                continue
+            base = DiffDriveBase(
+                house=house, params=PARAMS, x_m=path[0, 0], y_m=path[0, 1], yaw_rad=0.0
+            )
+            _run(base, BaseGoal(path, goal_id=1), 200.0)
+            assert base.status == "done" and base.collisions == 0, (seed, path[0], path[-1])
+            followed += 1
+    assert followed >= 6
