@@ -108,8 +108,8 @@ class GridRayCaster:
         free_row = np.full(n_rays, r_origin, dtype=np.intp)
         free_col = np.full(n_rays, c_origin, dtype=np.intp)
         swept: list[IntArray] = []
-        if want_swept and 0 <= r_origin < r_lim and 0 <= c_origin < c_lim:
-            swept.append(np.array([r_origin * c_lim + c_origin], dtype=np.intp))
+        if want_swept:  # padded flat indices until the end
+            swept.append(np.array([(r_origin + 1) * self._pcols + c_origin + 1], dtype=np.intp))
 
         origin_blocked = bool(
             self._blocked(
@@ -124,69 +124,89 @@ class GridRayCaster:
                 hit_col=np.full(n_rays, c_origin, dtype=np.intp),
                 free_row=free_row,
                 free_col=free_col,
-                swept_flat=np.concatenate(swept) if swept else np.empty(0, dtype=np.intp),
+                swept_flat=np.empty(0, dtype=np.intp),
             )
 
         active = np.arange(n_rays)
         last_row = np.full(n_rays, r_origin, dtype=np.intp)
         last_col = np.full(n_rays, c_origin, dtype=np.intp)
+        pc = self._pcols
+        grid = self._padded_flat
+        # Padded coordinates (+1) are non-negative inside the grid, where truncation is
+        # floor; a chunk whose rays all end inside the grid needs no clipping.
+        fxp, fyp = fx + 1.0, fy + 1.0
         start, chunk = 0, _FIRST_CHUNK
         while start < n_samples:
-            t = t_all[start : start + chunk]
+            t = t_all[start : start + chunk] / res
             start += chunk
             chunk *= 2
             m = t.shape[0]
             ca, sa = cos[active], sin[active]
-            cols = np.floor(fx + ca[:, None] * (t / res)[None, :]).astype(np.intp)
-            rows = np.floor(fy + sa[:, None] * (t / res)[None, :]).astype(np.intp)
-            np.clip(cols, -1, c_lim, out=cols)
-            np.clip(rows, -1, r_lim, out=rows)
+            end_x = fx + ca * t[-1]
+            end_y = fy + sa * t[-1]
+            inside = bool(
+                (end_x >= 0.0).all()
+                and (end_x < c_lim).all()
+                and (end_y >= 0.0).all()
+                and (end_y < r_lim).all()
+            )
+            if inside:
+                cols = (fxp + ca[:, None] * t[None, :]).astype(np.intp)
+                rows = (fyp + sa[:, None] * t[None, :]).astype(np.intp)
+            else:
+                cols = np.floor(fxp + ca[:, None] * t[None, :]).astype(np.intp)
+                rows = np.floor(fyp + sa[:, None] * t[None, :]).astype(np.intp)
+                np.clip(cols, 0, c_lim + 1, out=cols)
+                np.clip(rows, 0, r_lim + 1, out=rows)
+            cols -= 1
+            rows -= 1
             prev_rows = np.empty_like(rows)
             prev_cols = np.empty_like(cols)
             prev_rows[:, 0] = last_row[active]
             prev_cols[:, 0] = last_col[active]
             prev_rows[:, 1:] = rows[:, :-1]
             prev_cols[:, 1:] = cols[:, :-1]
-            col_step = cols != prev_cols
-            row_step = rows != prev_rows
-            both = col_step & row_step
-            # The column boundary between the two samples, and the row boundary.
+            dr = rows - prev_rows
+            dc = cols - prev_cols
+            both = (dr != 0) & (dc != 0)
+            # On a diagonal step, the column boundary is crossed first if it is nearer.
             tx = (self.origin_x_m + np.maximum(cols, prev_cols) * res - x_m) * inv_c[active, None]
             ty = (self.origin_y_m + np.maximum(rows, prev_rows) * res - y_m) * inv_s[active, None]
-            tx = np.where(col_step, tx, -np.inf)
-            ty = np.where(row_step, ty, -np.inf)
             col_first = tx < ty
-            mid_rows = np.where(col_first, prev_rows, rows)
-            mid_cols = np.where(col_first, cols, prev_cols)
-            end_blocked = self._blocked(rows, cols)
-            mid_blocked = both & self._blocked(mid_rows, mid_cols)
+            flat = (rows + 1) * pc + (cols + 1)
+            # Intermediate cell: (prev_row, col) if the column boundary comes first, else
+            # (row, prev_col).
+            mid_flat = np.where(col_first, flat - dr * pc, flat - dc)
+            end_blocked = grid[flat]
+            mid_blocked = both & grid[mid_flat]
             blocked = mid_blocked | end_blocked
             hit_any = blocked.any(axis=1)
             first = np.where(hit_any, blocked.argmax(axis=1), m)
 
             if want_swept:
                 before = np.arange(m)[None, :] < first[:, None]
-                sel_end = before & (rows >= 0) & (rows < r_lim) & (cols >= 0) & (cols < c_lim)
-                sel_mid = before & both & (mid_rows >= 0) & (mid_rows < r_lim)
-                sel_mid &= (mid_cols >= 0) & (mid_cols < c_lim)
-                swept.append(rows[sel_end] * c_lim + cols[sel_end])
-                swept.append(mid_rows[sel_mid] * c_lim + mid_cols[sel_mid])
+                swept.append(flat[before])
+                swept.append(mid_flat[before & both])
 
             if hit_any.any():
                 h = np.nonzero(hit_any)[0]
                 f = first[h]
                 ids = active[h]
                 mid_hit = mid_blocked[h, f]
-                txf, tyf = tx[h, f], ty[h, f]
+                txf = np.where(dc[h, f] != 0, tx[h, f], -np.inf)
+                tyf = np.where(dr[h, f] != 0, ty[h, f], -np.inf)
                 # Entry: into the intermediate cell across the first boundary, else the last.
                 t_entry = np.where(mid_hit, np.minimum(txf, tyf), np.maximum(txf, tyf))
                 distance[ids] = np.maximum(t_entry, 0.0)
                 x_face[ids] = np.where(mid_hit, txf < tyf, txf >= tyf)
-                hit_row[ids] = np.where(mid_hit, mid_rows[h, f], rows[h, f])
-                hit_col[ids] = np.where(mid_hit, mid_cols[h, f], cols[h, f])
+                cf = col_first[h, f]
+                mid_r = np.where(cf, prev_rows[h, f], rows[h, f])
+                mid_c = np.where(cf, cols[h, f], prev_cols[h, f])
+                hit_row[ids] = np.where(mid_hit, mid_r, rows[h, f])
+                hit_col[ids] = np.where(mid_hit, mid_c, cols[h, f])
                 via_mid = both[h, f] & ~mid_hit
-                free_row[ids] = np.where(via_mid, mid_rows[h, f], prev_rows[h, f])
-                free_col[ids] = np.where(via_mid, mid_cols[h, f], prev_cols[h, f])
+                free_row[ids] = np.where(via_mid, mid_r, prev_rows[h, f])
+                free_col[ids] = np.where(via_mid, mid_c, prev_cols[h, f])
             miss = ~hit_any
             last_row[active[miss]] = rows[miss, -1]
             last_col[active[miss]] = cols[miss, -1]
@@ -198,10 +218,13 @@ class GridRayCaster:
         free_col[active] = last_col[active]
         beyond = distance > range_max_m
         distance[beyond] = np.inf
+        swept_flat = np.empty(0, dtype=np.intp)
         if want_swept:
-            inside = np.isfinite(distance) & (hit_row >= 0) & (hit_row < r_lim)
-            inside &= (hit_col >= 0) & (hit_col < c_lim)
-            swept.append(hit_row[inside] * c_lim + hit_col[inside])
+            hit = np.isfinite(distance)
+            swept.append((hit_row[hit] + 1) * self._pcols + hit_col[hit] + 1)
+            prow, pcol = np.divmod(np.concatenate(swept), self._pcols)
+            keep = (prow >= 1) & (prow <= r_lim) & (pcol >= 1) & (pcol <= c_lim)
+            swept_flat = (prow[keep] - 1) * c_lim + (pcol[keep] - 1)
         hit_row[beyond] = -1
         hit_col[beyond] = -1
         return RayHits(
@@ -211,5 +234,5 @@ class GridRayCaster:
             hit_col=hit_col,
             free_row=free_row,
             free_col=free_col,
-            swept_flat=np.concatenate(swept) if swept else np.empty(0, dtype=np.intp),
+            swept_flat=swept_flat,
         )
