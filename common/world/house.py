@@ -89,6 +89,24 @@ class WorldObject:
     def top_m(self) -> float:
         return self.base_m + self.height_m
 
+    def distance_to(self, x_m: float, y_m: float) -> float:
+        """Planar distance (m) from (x, y) to the footprint (0 inside). A large object (a
+        bed) is visited from beside it: its centre may be out of reach."""
+        pts = self.footprint
+        if point_in_polygon(x_m, y_m, pts):
+            return 0.0
+        best = math.inf
+        n = len(pts)
+        for i in range(n):
+            ax, ay = pts[i]
+            bx, by = pts[(i + 1) % n]
+            dx, dy = bx - ax, by - ay
+            seg2 = dx * dx + dy * dy
+            t = 0.0 if seg2 < 1e-18 else ((x_m - ax) * dx + (y_m - ay) * dy) / seg2
+            t = min(1.0, max(0.0, t))
+            best = min(best, math.hypot(ax + t * dx - x_m, ay + t * dy - y_m))
+        return best
+
 
 @dataclass(frozen=True)
 class WallSegment:

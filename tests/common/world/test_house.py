@@ -81,3 +81,11 @@ def test_polygon_helpers() -> None:
     assert polygons_overlap_area(square, rectangle(3.0, 1.0, 2.0, 2.0)) == pytest.approx(0.0)
     assert polygons_overlap_area(square, rectangle(2.0, 1.0, 2.0, 2.0)) == pytest.approx(2.0)
     assert 2.0 < polygons_overlap_area(square, rotated) < 4.0
+
+
+def test_distance_to_footprint() -> None:
+    house = two_room_house()
+    fridge = house.objects_of("fridge")[0]  # footprint x in [7.2, 7.9], y in [0.1, 0.8]
+    assert fridge.distance_to(7.55, 0.45) == 0.0
+    assert fridge.distance_to(6.7, 0.45) == pytest.approx(0.5)
+    assert fridge.distance_to(6.9, 1.2) == pytest.approx(0.5)
