@@ -131,7 +131,9 @@ def test_collision_with_wall_stops_and_is_reported() -> None:
     assert base.collisions == 1
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(
     st.lists(st.tuples(st.floats(-1.0, 9.0), st.floats(-1.0, 6.0)), min_size=1, max_size=5),
     st.floats(-math.pi, math.pi),
