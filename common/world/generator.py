@@ -1,9 +1,10 @@
 """Procedural houses, seeded (the benchmark's worlds, ARCHITECTURE.md §1, §7).
 
-A house is a rectangle of 60-250 m² split into a public zone (living room, kitchen,
-optional dining room) and a private zone (bedrooms, bathrooms, optional office and
-laundry). With three or more private rooms a hallway runs through the private zone and
-the private rooms open onto it; otherwise rooms connect directly. Doors follow a spanning
+A house is a rectangle of 60-250 m² (sometimes with a corner cut off, an L) split into a
+public zone (living room, kitchen, optional dining room) and a private zone (bedrooms,
+bathrooms, optional office and laundry). With three or more private rooms a hallway runs
+through the private zone and the private rooms open onto it; otherwise rooms connect
+directly. Doors follow a spanning
 tree of the room adjacency that prefers hallway and living-room connections (plus an
 occasional extra door, and open passages between public rooms), so every room is
 reachable.
@@ -287,6 +288,43 @@ def _transform(plan: list[_PlanRoom], size: tuple[float, float], rng: np.random.
         if flip_y:
             y0, y1 = round(depth - y1, 2), round(depth - y0, 2)
         room.rect = (x0, y0, x1, y1)
+
+
+_NOTCH_PROBABILITY = 0.4
+
+
+def _notch(
+    plan: list[_PlanRoom], size: tuple[float, float], rng: np.random.Generator, min_area_m2: float
+) -> None:
+    """Make the footprint an L: shorten a corner room (not the living room or the hallway)
+    from the outside, as long as it keeps a usable size and the house its minimum area."""
+    width, depth = size
+    corners = []
+    for room in plan:
+        if room.room_type in ("living room", "hallway"):
+            continue
+        x0, y0, x1, y1 = room.rect
+        on_x = abs(x0) < 1e-6 or abs(x1 - width) < 1e-6
+        on_y = abs(y0) < 1e-6 or abs(y1 - depth) < 1e-6
+        if on_x and on_y:
+            corners.append(room)
+    if not corners:
+        return
+    room = corners[int(rng.integers(len(corners)))]
+    x0, y0, x1, y1 = room.rect
+    min_side = _MIN_SIDE_M.get(room.room_type, _DEFAULT_MIN_SIDE_M)
+    along_x = rng.random() < 0.5
+    span = (x1 - x0) if along_x else (y1 - y0)
+    cut = round(span * float(rng.uniform(0.2, 0.4)), 2)
+    other = (y1 - y0) if along_x else (x1 - x0)
+    area = sum((r.rect[2] - r.rect[0]) * (r.rect[3] - r.rect[1]) for r in plan)
+    if span - cut < min_side or area - cut * other < min_area_m2:
+        return
+    if along_x:
+        x0, x1 = (x0 + cut, x1) if abs(x0) < 1e-6 else (x0, x1 - cut)
+    else:
+        y0, y1 = (y0 + cut, y1) if abs(y0) < 1e-6 else (y0, y1 - cut)
+    room.rect = (round(x0, 2), round(y0, 2), round(x1, 2), round(y1, 2))
 
 
 # -- doors --------------------------------------------------------------------------------
@@ -733,6 +771,8 @@ def generate_house(seed: int, params: GeneratorParams | None = None) -> House:
         if not _plan_ok(plan):
             continue
         _transform(plan, size, rng)
+        if rng.random() < _NOTCH_PROBABILITY:
+            _notch(plan, size, rng, p.area_min_m2)
         doors = _doors(plan, rng)
         if doors is None:
             continue
