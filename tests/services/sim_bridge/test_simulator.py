@@ -90,3 +90,34 @@ def test_reported_pose_noise_is_optional() -> None:
     noisy = WorldParams(base=WorldParams().base.model_copy(update={"pose_noise_std_m": 0.05}))
     sim = Simulator(two_room_house(), noisy, 0)
     assert sim.reported_pose() != sim.pose
+
+
+def test_a_full_turn_in_a_small_room_covers_it() -> None:
+    from common.world.fixtures import one_room_house
+
+    sim = Simulator(one_room_house(), WorldParams(), 0)
+    for k in range(8):
+        sim.base.yaw_rad = k * np.pi / 4
+        sim.scan()
+    assert sim.observed_free_fraction() > 0.99
+
+
+def test_depth_row_agrees_with_the_lidar_on_walls() -> None:
+    from common.world.fixtures import one_room_house
+
+    params = WorldParams(lidar=WorldParams().lidar.model_copy(update={"range_noise_std_m": 0.0}))
+    sim = Simulator(one_room_house(width_m=5.0, depth_m=3.0), params, 0)
+    sim.base.x_m, sim.base.y_m, sim.base.yaw_rad = 1.5, 1.2, 0.3
+    angle_min, inc, _, ranges = sim.scan()
+    _, depth, k = sim.camera()
+    row = depth[int(k.cy_px)]
+    checked = 0
+    for col in range(0, k.width_px, 8):
+        angle = -np.arctan((col + 0.5 - k.cx_px) / k.fx_px)  # left of the axis is positive
+        beam = round((angle - angle_min) / inc)
+        if not 1 <= beam < len(ranges) - 1 or abs(ranges[beam + 1] - ranges[beam - 1]) > 0.05:
+            continue  # a corner between neighbouring beams
+        # The depth image holds z along the axis: range times the cosine off the axis.
+        assert row[col] == pytest.approx(ranges[beam] * np.cos(angle), abs=0.03)
+        checked += 1
+    assert checked > 20
