@@ -6,10 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from common.world.house import House
+from common.world.params import GeneratorParams
 
 
-def load_house(spec: str, seed: int = 0) -> House:
-    """The house named by ``spec``; ``seed`` drives the procedural generator."""
+def load_house(spec: str, seed: int = 0, generator: GeneratorParams | None = None) -> House:
+    """The house named by ``spec``; ``seed`` and ``generator`` (default parameters when
+    None) drive the procedural generator."""
     if spec == "two_room":
         from common.world.fixtures import two_room_house
 
@@ -17,7 +19,7 @@ def load_house(spec: str, seed: int = 0) -> House:
     if spec == "generated":
         from common.world.generator import generate_house
 
-        generated: House = generate_house(seed)
+        generated: House = generate_house(seed, generator)
         return generated
     path = Path(spec)
     if path.suffix.lower() == ".json" or path.is_file():

@@ -102,6 +102,5 @@ class WorldParams(BaseModel):
     base: BaseParams = BaseParams()
     #: resolution of the true occupancy grid [m]
     resolution_m: float = 0.05
-    #: house spec for ``load_house``: "two_room", "generated" or a ProcTHOR JSON path
-    house: str = "generated"
+    #: the procedural houses (``load_house(..., generator=...)``)
     generator: GeneratorParams = GeneratorParams()
