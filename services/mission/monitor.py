@@ -33,14 +33,14 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
-from common.ltlf.analysis import blocking_states
+from common.ltlf.analysis import INF, blocking_states, distance_to_accept
 from common.ltlf.compiler import compile_ltlf
 from common.ltlf.dfa import Dfa, StateId, step
-from common.ltlf.mission_file import atom_dwell_s, mission_formula
+from common.ltlf.mission_file import atom_dwell_s, mission_formula, one_object_symbols
 from common.ltlf.params import MissionParams
 from common.msgs import DfaTransition, Header, MissionSpec, MissionState
 
-MonitorStatus = Literal["running", "accepted", "violated"]
+MonitorStatus = Literal["running", "accepted", "violated", "infeasible"]
 #: Slack on dwell comparisons [s]: 50 steps of 0.1 s add up to 4.999999999999998 s.
 _DWELL_EPS_S = 1e-6
 
@@ -102,7 +102,7 @@ class MonitorState:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> MonitorState:
         status = data["status"]
-        if status not in ("running", "accepted", "violated"):
+        if status not in ("running", "accepted", "violated", "infeasible"):
             raise ValueError(f"unknown monitor status {status!r}")
         return cls(
             dfa_state=int(data["dfa_state"]),
@@ -124,6 +124,8 @@ class MissionModel:
     propositions: Mapping[str, Proposition]
     r_visit_m: float
     blocking: frozenset[StateId]
+    #: The symbols of a robot near one object category at a time (for the analysis).
+    symbols: tuple[frozenset[str], ...] = ()
 
     @classmethod
     def from_spec(cls, spec: MissionSpec, params: MissionParams) -> MissionModel:
@@ -135,7 +137,27 @@ class MissionModel:
             atom: Proposition(atom, normalise_category(a.object), dwell[atom])
             for atom, a in spec.atoms.items()
         }
-        return cls(spec.name, dfa, props, params.r_visit_m, blocking_states(dfa))
+        return cls(
+            spec.name,
+            dfa,
+            props,
+            params.r_visit_m,
+            blocking_states(dfa),
+            one_object_symbols(spec, dwell),
+        )
+
+    def infeasible(
+        self, q: StateId, mapped_categories: Iterable[str], frontiers_remain: bool
+    ) -> bool:
+        """Paper §V: the mission is infeasible when no frontier remains and a search over
+        the automaton restricted to the categories already mapped finds no way to
+        complete it (an atom on an unmapped category can only be false)."""
+        if frontiers_remain:
+            return False
+        mapped = {normalise_category(c) for c in mapped_categories}
+        allowed = [a for a, p in self.propositions.items() if p.category in mapped]
+        r = distance_to_accept(self.dfa, allowed=allowed, symbols=self.symbols or None)
+        return r[q] == INF
 
     def initial_state(self) -> MonitorState:
         return MonitorState(dfa_state=self.dfa.initial)
@@ -243,3 +265,12 @@ class MissionMonitor:
         objs = [o if isinstance(o, SceneObject) else SceneObject(*o) for o in objects]
         self.state = self.model.step(self.state, x_m, y_m, objs, dt_s, stamp_s)
         return self.state
+
+    def check_infeasible(self, mapped_categories: Iterable[str], frontiers_remain: bool) -> bool:
+        """Latch ``infeasible`` on a running mission that can no longer be completed."""
+        if self.state.status == "running" and self.model.infeasible(
+            self.state.dfa_state, mapped_categories, frontiers_remain
+        ):
+            self.state = replace(self.state, status="infeasible")
+            return True
+        return False

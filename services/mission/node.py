@@ -35,6 +35,7 @@ from common.ltlf.mission_file import effective_atoms, load_mission, parse_placeh
 from common.ltlf.parser import LtlfSyntaxError
 from common.msgs import (
     Ack,
+    FrontierList,
     MissionSpec,
     Pose2D,
     PoseStamped,
@@ -62,7 +63,10 @@ class MissionService:
         self.inputs: Sequence[Input] = (
             Input(keys.pose(r), PoseStamped, producer="sim_bridge"),
             Input(keys.scene_graph(r), SceneGraph, producer="perception", keep_last=1),
+            Input(keys.frontiers(r), FrontierList, producer="mapping", keep_last=1),
         )
+        #: Whether the map still has frontiers (None until the first frontier list).
+        self.frontiers_remain: bool | None = None
         self.initial_spec = spec
         state_dir = settings.mission.state_dir
         self.state_path = Path(state_dir) / f"mission_{r}.json" if state_dir else None
@@ -170,8 +174,15 @@ class MissionService:
         scene = ctx.latest(keys.scene_graph(self.robot))
         if isinstance(scene, SceneGraph):
             self.objects = [SceneObject(o.category, o.x_m, o.y_m) for o in scene.objects]
+        frontiers = ctx.latest(keys.frontiers(self.robot))
+        if isinstance(frontiers, FrontierList):
+            self.frontiers_remain = bool(frontiers.frontiers)
         if self.pose is not None:
             self.monitor.step(self.pose.x_m, self.pose.y_m, self.objects, ctx.dt_s, ctx.stamp_s)
+        if self.frontiers_remain is not None and self.monitor.check_infeasible(
+            (o.category for o in self.objects), self.frontiers_remain
+        ):
+            log.info("mission infeasible: no frontier left and no way to finish it")
         model = self.monitor.model
         if self._publish_dfa:
             key = keys.mission_dfa(self.robot)

@@ -102,7 +102,11 @@ def settings(tmp_path: Path | None = None) -> Settings:
 async def test_publishes_dfa_once_and_state_every_tick() -> None:
     svc = MissionService(settings(), AVOID)
     assert svc.name == "mission"
-    assert {i.key for i in svc.inputs} == {keys.pose(ROBOT), keys.scene_graph(ROBOT)}
+    assert {i.key for i in svc.inputs} == {
+        keys.pose(ROBOT),
+        keys.scene_graph(ROBOT),
+        keys.frontiers(ROBOT),
+    }
     drv = Driver(svc)
     first = await drv.run(0.0, 0.0)
     assert len(dfas(first)) == 1 and len(states(first)) == 1
@@ -229,3 +233,55 @@ def test_build_from_arguments() -> None:
     assert default.spec.formula == "F fridge"
     status, detail = default.health_detail()
     assert status == "ok" and "find fridge" in detail
+
+
+def _frontier_ctx(tick: int, objects: tuple[str, ...], frontiers: int) -> TickContext:
+    from common.msgs import Frontier, FrontierList
+
+    header = Header(robot_id=ROBOT, stamp_s=tick * DT, seq=tick, tick=tick)
+    graph = SceneGraph(
+        header=header,
+        objects=tuple(
+            ObjectNode(object_id=i, category=c, x_m=9.0, y_m=9.0, confidence=0.9, times_seen=1)
+            for i, c in enumerate(objects)
+        ),
+        rooms=(),
+    )
+    front = FrontierList(
+        header=header,
+        frontiers=tuple(
+            Frontier(frontier_id=i, x_m=1, y_m=1, centroid_x_m=1, centroid_y_m=1, size_cells=9)
+            for i in range(frontiers)
+        ),
+    )
+    pose = PoseStamped(header=header, pose=Pose2D(x_m=0.0, y_m=0.0, yaw_rad=0.0))
+    return TickContext(
+        robot_id=ROBOT,
+        tick=tick,
+        stamp_s=tick * DT,
+        dt_s=DT,
+        inbox={
+            keys.pose(ROBOT): [pose],
+            keys.scene_graph(ROBOT): [graph],
+            keys.frontiers(ROBOT): [front],
+        },
+        counters=Counter(),
+        _next_seq={},
+    )
+
+
+async def test_infeasible_once_explored_without_the_needed_object() -> None:
+    svc = MissionService(settings(), AVOID)
+    # The bed is missing but frontiers remain: keep searching.
+    await svc.on_tick(_frontier_ctx(1, ("fridge", "sofa"), frontiers=2))
+    assert svc.monitor.state.status == "running"
+    # Nothing left to explore and still no bed: no way to finish.
+    await svc.on_tick(_frontier_ctx(2, ("fridge", "sofa"), frontiers=0))
+    assert svc.monitor.state.status == "infeasible"
+
+
+async def test_not_infeasible_when_every_needed_object_is_mapped() -> None:
+    svc = MissionService(settings(), AVOID)
+    # The sofa is absent, which only helps G !s; fridge and bed are mapped.
+    await svc.on_tick(_frontier_ctx(1, ("fridge", "bed"), frontiers=0))
+    assert svc.monitor.state.status == "running"
