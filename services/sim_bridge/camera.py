@@ -280,19 +280,8 @@ class Camera:
         return Frame(rgb=image, depth_m=depth32, object_index=object_index, truth=truth)
 
     def _cast_walls(self, x_m: float, y_m: float, angles: F64Array) -> RayHits:
-        """Walls per column: first within ``range_max_m``, then farther for the rays that
-        found nothing (long halls), so that every column shows a wall."""
-        near = self._caster.cast(x_m, y_m, angles, self.params.range_max_m)
-        missing = ~np.isfinite(near.distance_m)
-        if not missing.any():
-            return near
-        far = self._caster.cast(x_m, y_m, angles[missing], self._far_m)
-        fields = {}
-        for name in ("distance_m", "x_face", "hit_row", "hit_col", "free_row", "free_col"):
-            merged = getattr(near, name).copy()
-            merged[missing] = getattr(far, name)
-            fields[name] = merged
-        return RayHits(**fields, swept_flat=near.swept_flat)
+        """Walls per column, however far (long halls): every column shows a wall."""
+        return self._caster.cast(x_m, y_m, angles, self._far_m)
 
     def encode(self, frame: Frame) -> bytes:
         """PNG bytes of ``frame`` with its ground truth embedded."""
