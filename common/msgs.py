@@ -324,12 +324,16 @@ class PlanWaypoint(Model):
 
 
 class Plan(Message):
-    """The ordered high-level plan π_k (paper eq. 10), ``planner/plan``."""
+    """The ordered high-level plan π_k (paper eq. 10), ``planner/plan``.
 
-    schema_version: Literal[1] = 1
+    ``exploration_done``: no frontier is left that the robot can reach and learn from
+    (the mission service then judges feasibility on what is mapped, paper §V)."""
+
+    schema_version: Literal[2] = 2
     header: Header
     dfa_state: int
     waypoints: tuple[PlanWaypoint, ...]
+    exploration_done: bool = False
 
 
 class NavGoal(Message):

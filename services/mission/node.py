@@ -35,8 +35,8 @@ from common.ltlf.mission_file import effective_atoms, load_mission, parse_placeh
 from common.ltlf.parser import LtlfSyntaxError
 from common.msgs import (
     Ack,
-    FrontierList,
     MissionSpec,
+    Plan,
     Pose2D,
     PoseStamped,
     SceneGraph,
@@ -63,9 +63,10 @@ class MissionService:
         self.inputs: Sequence[Input] = (
             Input(keys.pose(r), PoseStamped, producer="sim_bridge"),
             Input(keys.scene_graph(r), SceneGraph, producer="perception", keep_last=1),
-            Input(keys.frontiers(r), FrontierList, producer="mapping", keep_last=1),
+            # The planner's view of exploration, from the previous tick (it reads ours).
+            Input(keys.plan(r), Plan, producer="planner", lag=1, keep_last=1),
         )
-        #: Whether the map still has frontiers (None until the first frontier list).
+        #: Whether frontiers worth exploring remain (None until the planner has said).
         self.frontiers_remain: bool | None = None
         self.initial_spec = spec
         state_dir = settings.mission.state_dir
@@ -174,9 +175,9 @@ class MissionService:
         scene = ctx.latest(keys.scene_graph(self.robot))
         if isinstance(scene, SceneGraph):
             self.objects = [SceneObject(o.category, o.x_m, o.y_m) for o in scene.objects]
-        frontiers = ctx.latest(keys.frontiers(self.robot))
-        if isinstance(frontiers, FrontierList):
-            self.frontiers_remain = bool(frontiers.frontiers)
+        plan = ctx.latest(keys.plan(self.robot))
+        if isinstance(plan, Plan):
+            self.frontiers_remain = not plan.exploration_done
         if self.pose is not None:
             self.monitor.step(self.pose.x_m, self.pose.y_m, self.objects, ctx.dt_s, ctx.stamp_s)
         if self.frontiers_remain is not None and self.monitor.check_infeasible(

@@ -152,6 +152,7 @@ class PlannerService:
                     )
                     for w in decision.waypoints
                 ),
+                exploration_done=not any(w.kind == "frontier" for w in decision.waypoints),
             ),
         )
         for waypoint in decision.waypoints:

@@ -105,7 +105,7 @@ async def test_publishes_dfa_once_and_state_every_tick() -> None:
     assert {i.key for i in svc.inputs} == {
         keys.pose(ROBOT),
         keys.scene_graph(ROBOT),
-        keys.frontiers(ROBOT),
+        keys.plan(ROBOT),
     }
     drv = Driver(svc)
     first = await drv.run(0.0, 0.0)
@@ -236,7 +236,7 @@ def test_build_from_arguments() -> None:
 
 
 def _frontier_ctx(tick: int, objects: tuple[str, ...], frontiers: int) -> TickContext:
-    from common.msgs import Frontier, FrontierList
+    from common.msgs import Plan, PlanWaypoint
 
     header = Header(robot_id=ROBOT, stamp_s=tick * DT, seq=tick, tick=tick)
     graph = SceneGraph(
@@ -247,12 +247,14 @@ def _frontier_ctx(tick: int, objects: tuple[str, ...], frontiers: int) -> TickCo
         ),
         rooms=(),
     )
-    front = FrontierList(
+    plan = Plan(
         header=header,
-        frontiers=tuple(
-            Frontier(frontier_id=i, x_m=1, y_m=1, centroid_x_m=1, centroid_y_m=1, size_cells=9)
-            for i in range(frontiers)
+        dfa_state=0,
+        waypoints=tuple(
+            PlanWaypoint(kind="frontier", x_m=1, y_m=1, value=0.1, cost=1.0)
+            for _ in range(frontiers)
         ),
+        exploration_done=frontiers == 0,
     )
     pose = PoseStamped(header=header, pose=Pose2D(x_m=0.0, y_m=0.0, yaw_rad=0.0))
     return TickContext(
@@ -263,7 +265,7 @@ def _frontier_ctx(tick: int, objects: tuple[str, ...], frontiers: int) -> TickCo
         inbox={
             keys.pose(ROBOT): [pose],
             keys.scene_graph(ROBOT): [graph],
-            keys.frontiers(ROBOT): [front],
+            keys.plan(ROBOT): [plan],
         },
         counters=Counter(),
         _next_seq={},
