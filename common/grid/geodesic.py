@@ -18,15 +18,15 @@ exactly that of the fine grid.
 **Robot row: exact on the coarse graph** at ``geodesic_resolution_m`` (0.1 m), one
 single-source Dijkstra.
 
-**Pairwise: one multi-source pass** on the graph at ``pairwise_resolution_m`` (0.2 m).
-The seeds are the waypoints, the convex corners of the navigable space (where shortest
-paths bend; at most one per ``pairwise_corner_spacing_m``) and a lattice of nodes every
-``pairwise_seed_spacing_m``. One Dijkstra from all seeds at once labels every node u with
-its nearest seed and the distance D(u) to it (a geodesic Voronoi partition). Every graph
-edge (u, v) between the regions of seeds a and b is a path a -> u -> v -> b of length
-D(u) + |uv| + D(v); the shortest such path weights the edge (a, b) of the small
-Voronoi-dual graph (~1500 nodes for a 25 m house), and a Dijkstra from each waypoint on
-that graph gives ``D'(i, j)``.
+**Pairwise: one multi-source pass** on the graph at ``pairwise_resolution_m`` (the same
+0.1 m graph by default). The seeds are the waypoints, the convex corners of the navigable
+space (where shortest paths bend; at most one per ``pairwise_corner_spacing_m``) and a
+lattice of nodes every ``pairwise_seed_spacing_m``. One Dijkstra from all seeds at once
+labels every node u with its nearest seed and the distance D(u) to it (a geodesic
+Voronoi partition). Every graph edge (u, v) between the regions of seeds a and b is a
+path a -> u -> v -> b of length D(u) + |uv| + D(v); the shortest such path weights the
+edge (a, b) of the small Voronoi-dual graph (~1500 nodes for a 25 m x 25 m house), and a
+Dijkstra from each waypoint on that graph gives ``D'(i, j)``.
 
 Error of the pairwise approximation, with d the coarse-graph distance:
 
@@ -35,20 +35,24 @@ Error of the pairwise approximation, with d the coarse-graph distance:
 * In general, if a shortest path crosses the regions of seeds k, entering each at a_k,
   ``D'(i, j) <= d(i, j) + 2 * sum_k D(a_k)`` (the detour to the seed and back). In open
   space the lattice keeps the detours small (a path along a square lattice of seeds has
-  the octile length; in an empty 10 m room D' stays within 0.3 m of d, tested), and the
-  corner seeds sit where shortest paths turn: against exact fine-grid Dijkstra, D' is ~3-5 % long
-  on average on the synthetic houses of ``bench/geometry.py``, and the tests hold
-  ``d_fine - (2s + 0.03 d_fine) <= D' <= 1.25 d_fine + 2s`` (s = 0.2 m).
+  the octile length; other directions zig-zag through the seeds: in an empty 10 m room
+  D' - d reaches ~1 m on the longest pairs with the 0.8 m lattice, ~0.3 m with 0.5 m),
+  and the corner seeds sit where shortest paths turn. Against exact fine-grid Dijkstra,
+  D' is ~5 % long on average on the synthetic houses of ``bench/geometry.py``, and the
+  tests hold ``d_fine - (2s + 0.03 d_fine) <= D' <= 1.25 d_fine + 2s`` (s = 0.1 m, the
+  block size).
 
 Against the exact fine-grid distance the coarse graph itself adds the snapping of both
 ends to block centres (<= s*sqrt(2)/2 each) and the 8-connected metric on blocks instead
 of cells: the tests hold ``|d_coarse - d_fine| <= 2 s + 0.03 d_fine`` (s = 0.1 m) for
-the robot row. One exception to the lower bounds: where a sliver of non-navigable cells
-thinner than a block separates two parts of one component, a block holds cells of both
-sides and the coarse graph cuts through, so two points close to either side of the sliver
-get a distance shorter than the fine one (never an unreachable pair made reachable:
-components come from the fine grid). ``bench/geometry.py`` reports the share of pairs
-within the bounds (all but a handful of pairs next to slivers).
+the robot row. Slivers: where a sliver of non-navigable cells thinner than a block
+separates two parts of one component, a block holding cells of both sides would let the
+coarse graph cut through (a distance shorter than the fine one; never an unreachable
+pair made reachable, components come from the fine grid). Neighbouring blocks are joined
+only through adjacent navigable cells, so a 2 x 2 block can be cut through only along its
+diagonal; larger blocks crossed by a sliver are left out of the graph (and pairs this
+disconnects are computed on the finer graph). ``bench/geometry.py`` reports the share of
+pairs within the bounds.
 """
 
 from __future__ import annotations
@@ -253,6 +257,29 @@ def block_edges(nav: BoolArray, factor: int) -> tuple[BoolArray, BoolArray]:
     return h_edge, v_edge
 
 
+def split_blocks(nav: BoolArray, factor: int) -> BoolArray:
+    """Blocks (cr, cc) whose navigable cells fall into several 4-connected pieces inside
+    the block: a sliver of non-navigable cells crosses them."""
+    rows, cols = nav.shape
+    f = factor
+    cr, cc = -(-rows // f), -(-cols // f)
+    spaced = np.zeros((cr, f + 1, cc, f + 1), dtype=bool)
+    padded = np.zeros((cr * f, cc * f), dtype=bool)
+    padded[:rows, :cols] = nav
+    spaced[:, :f, :, :f] = padded.reshape(cr, f, cc, f)
+    labels, _ = ndimage.label(spaced.reshape(cr * (f + 1), cc * (f + 1)))
+    local = labels.reshape(cr, f + 1, cc, f + 1)
+    big = np.iinfo(labels.dtype).max
+    top = np.zeros((cr, cc), dtype=labels.dtype)
+    low = np.full((cr, cc), big, dtype=labels.dtype)
+    for i in range(f):
+        for j in range(f):
+            piece = local[:, i, :, j]
+            np.maximum(top, piece, out=top)
+            np.minimum(low, np.where(piece > 0, piece, big), out=low)
+    return np.asarray((top > 0) & (low != top), dtype=bool)
+
+
 def coarsen_labels(label: LabelArray, info: GridInfo, factor: int) -> tuple[LabelArray, GridInfo]:
     """Pool labels into ``factor`` x ``factor`` blocks (the largest label of the block)."""
     if factor <= 1:
@@ -319,7 +346,19 @@ class CoarseGraph:
         nodes = np.full(n, -1, dtype=np.intp)
         ok = comp > 0
         f = self.factor
-        nodes[ok] = self.graph.node_of[cell_r[ok] // f, cell_c[ok] // f]
+        node_of = self.graph.node_of
+        nodes[ok] = node_of[cell_r[ok] // f, cell_c[ok] // f]
+        for k in np.flatnonzero(ok & (nodes < 0)):  # the block is not a node: a neighbour
+            br, bc = cell_r[k] // f, cell_c[k] // f
+            r0, c0 = max(0, br - 1), max(0, bc - 1)
+            win = node_of[r0 : br + 2, c0 : bc + 2]
+            wr, wc = np.nonzero(win >= 0)
+            if wr.size:
+                d2 = ((wr + r0 + 0.5) * f - cell_r[k] - 0.5) ** 2 + (
+                    (wc + c0 + 0.5) * f - cell_c[k] - 0.5
+                ) ** 2
+                j = int(np.argmin(d2))
+                nodes[k] = win[wr[j], wc[j]]
         return nodes, comp
 
     def nodes_for(self, xy_m: npt.ArrayLike, snap_m: float) -> IntArray:
@@ -339,6 +378,10 @@ def coarse_graph(
         fine_label, _ = components(nav)
     if factor > 1:
         pooled, cinfo = coarsen_labels((fine_label > 0).astype(np.int32), info, factor)
+        if factor > 2:
+            # A block crossed by a sliver would join its two sides: it is no node (a 2x2
+            # block can only be split diagonally, which the corner rule mostly covers).
+            pooled[split_blocks(nav, factor)] = 0
         h_edge, v_edge = block_edges(nav, factor)
         graph = grid_graph(pooled, cinfo, h_edge, v_edge)
     else:

@@ -120,8 +120,12 @@ def distances_from(
     graph; inf when unreachable). The source may lie in the inflation margin."""
     coarse = gmap.coarse
     src, src_comp = coarse.locate(np.array([source_xy]), gmap.escape_m)
-    nodes, comp = coarse.locate(_points(targets_xy), SNAP_M)
+    targets = _points(targets_xy)
+    nodes, comp = coarse.locate(targets, SNAP_M)
     d = distances_from_node(coarse.graph, int(src[0]), nodes)
+    # On the same node the graph says 0: the straight line is the better estimate.
+    same = nodes == src[0]
+    d[same] = np.hypot(*(targets[same] - np.asarray(source_xy, dtype=np.float64)).T)
     return mask_components(d, np.full(nodes.shape[0], src_comp[0]), comp)
 
 
@@ -133,7 +137,8 @@ def pairwise_distances(
     ``pairwise_resolution_m``, or with ``exact`` one Dijkstra per point on the graph at
     ``geodesic_resolution_m``."""
     coarse = gmap.coarse if exact else gmap.pairwise_coarse
-    nodes, comp = coarse.locate(_points(points_xy), SNAP_M)
+    pts = _points(points_xy)
+    nodes, comp = coarse.locate(pts, SNAP_M)
     graph = coarse.graph
     if exact:
         d = exact_pairwise(graph, nodes)
@@ -145,8 +150,25 @@ def pairwise_distances(
             seed_spacing_m=p.pairwise_seed_spacing_m,
             corner_spacing_m=p.pairwise_corner_spacing_m,
         )
+    same = (nodes[:, None] == nodes[None, :]) & (nodes[:, None] >= 0)
+    if np.count_nonzero(same) > nodes.shape[0]:
+        # On the same node the graph says 0: the straight line is the better estimate.
+        gap = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
+        d = np.where(same, gap, d)
     out = mask_components(d, comp, comp)
     np.fill_diagonal(out, 0.0)
+    # Pairs the coarser graph could not connect although they share a component (it
+    # leaves out the blocks crossed by slivers): exact on the finer graph.
+    lost = np.isinf(out) & (comp[:, None] == comp[None, :]) & (comp[:, None] > 0)
+    if np.any(lost) and coarse is not gmap.coarse:
+        fine_nodes, _ = gmap.coarse.locate(pts, SNAP_M)
+        while np.any(lost):  # the rows that cover the most lost pairs first (usually one)
+            i = int(np.argmax(lost.sum(axis=1)))
+            row = distances_from_node(gmap.coarse.graph, int(fine_nodes[i]), fine_nodes)
+            out[i, lost[i]] = row[lost[i]]
+            out[lost[i], i] = row[lost[i]]
+            lost[i, :] = False
+            lost[:, i] = False
     return out
 
 

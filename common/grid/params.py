@@ -42,12 +42,14 @@ class GridParams(BaseModel):
     frontier_snap_m: float = 1.0
     #: Cell size [m] of the coarse grid of the robot's distances and of the path corridor.
     geodesic_resolution_m: float = 0.1
-    #: Cell size [m] of the coarser grid of the one-pass pairwise waypoint distances.
-    pairwise_resolution_m: float = 0.2
+    #: Cell size [m] of the grid of the one-pass pairwise waypoint distances (the same
+    #: graph as the robot's when equal to ``geodesic_resolution_m``; coarser is faster,
+    #: with blocks crossed by slivers left out, see common/grid/geodesic.py).
+    pairwise_resolution_m: float = 0.1
     #: Spacing [m] of the lattice of extra seeds of the one-pass pairwise distances, and
     #: the least spacing [m] between the corner seeds (see common/grid/geodesic.py).
-    pairwise_seed_spacing_m: float = 0.6
-    pairwise_corner_spacing_m: float = 0.2
+    pairwise_seed_spacing_m: float = 0.8
+    pairwise_corner_spacing_m: float = 0.3
     #: Paths are simplified so no point lies farther than this [m] from the fine path.
     path_simplify_m: float = 0.05
     #: The mapping service publishes a full snapshot every this many seconds [s].

@@ -112,7 +112,7 @@ def test_a_door_connects_the_rooms_at_the_length_of_the_detour() -> None:
     assert abs(d - exact) <= 2 * S + 0.03 * exact
 
 
-def test_pairwise_in_an_empty_room_stays_close_to_the_coarse_distance() -> None:
+def test_pairwise_in_an_empty_room_is_within_the_bound_of_the_coarse_distance() -> None:
     cells = np.zeros((200, 200), dtype=np.int8)
     cells[:2, :] = cells[-2:, :] = cells[:, :2] = cells[:, -2:] = OCCUPIED
     info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=200, cols=200)
@@ -122,4 +122,4 @@ def test_pairwise_in_an_empty_room_stays_close_to_the_coarse_distance() -> None:
     coarse = gmap.pairwise_coarse
     exact = exact_pairwise(coarse.graph, coarse.nodes_for(pts, 1.0))
     assert np.all(approx >= exact - 1e-9)
-    assert np.all(approx <= exact + 0.3)
+    assert np.all(approx <= 1.25 * exact + 2 * S_PAIR)
