@@ -12,6 +12,8 @@ floor pixel, walls a tint of the room they face.
 Depth is the z coordinate along the optical axis (m), float32, ``inf`` beyond
 ``range_max_m``. The ground truth of the visible instances (pixel box, visible fraction of
 the silhouette, nearest distance) travels inside the PNG (:mod:`common.world.frame_truth`).
+The visible fraction counts what occluders and the image borders hide: an object half out
+of the image is half visible.
 """
 
 from __future__ import annotations
@@ -355,7 +357,14 @@ class Camera:
                 continue
             v = self._v[r0:r1, None]
             inside = (v >= top[None, :]) & (v < bot[None, :]) & hit_w[None, :]
-            full_px[int(i)] = int(inside.sum())
+            # The whole silhouette, as if the image had no borders: the pixels in view,
+            # scaled by how much of the columns' heights and of the object's width is in view.
+            heights = np.maximum(bot - top, 0.0)[hit_w]
+            clipped = np.maximum(np.minimum(bot, H) - np.maximum(top, 0.0), 0.0)[hit_w]
+            v_ratio = float(heights.sum()) / max(float(clipped.sum()), 1e-9)
+            n_in = int(inside.sum())
+            ratio = max(1.0, v_ratio) * self._width_ratio(x_m, y_m, yaw_rad, obj, c1 - c0)
+            full_px[int(i)] = n_in if ratio < 1.0 + 1e-6 else max(n_in, round(n_in * ratio))
             # Depth: the front face, or the top/bottom plane where it shows.
             on_top = v < top_front[None, :]
             on_bot = v >= bot_front[None, :]
@@ -388,6 +397,31 @@ class Camera:
             palette_idx[r0:r1, c0:c1][draw] = palette_offset + int(i)
             object_index[r0:r1, c0:c1][draw] = int(i)
         return full_px
+
+    def _width_ratio(
+        self, x_m: float, y_m: float, yaw_rad: float, obj: WorldObject, cols_in_view: int
+    ) -> float:
+        """Columns the object would span on an unbounded image plane (bounded to a few
+        image widths), over the columns in view; 1 when it is all in view."""
+        p = self.params
+        k = self.intrinsics
+        if cols_in_view <= 0:
+            return 1.0
+        c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+        us = []
+        for px, py in obj.footprint:
+            fwd = (px - x_m) * c + (py - y_m) * s
+            left = -(px - x_m) * s + (py - y_m) * c
+            if fwd <= _NEAR_M:
+                # A corner beside or behind the camera: the object runs off the image.
+                us.append(-math.inf if left > 0 else math.inf)
+                continue
+            us.append(k.cx_px - k.fx_px * left / fwd)
+        lo, hi = min(us), max(us)
+        if lo >= -1.0 and hi <= p.width_px + 1.0:
+            return 1.0  # all in view (within rounding)
+        span = min(hi, 4.0 * p.width_px) - max(lo, -3.0 * p.width_px)
+        return max(1.0, span / cols_in_view)
 
     def _truth(
         self,

@@ -89,14 +89,14 @@ def test_object_behind_wall_is_not_visible() -> None:
 
 def test_partial_occlusion_lowers_visible_fraction() -> None:
     # A low table in front of a tall fridge hides the fridge's lower part.
-    fridge = box_object("Fridge|1|0", "fridge", 4.0, 1.6, 4.7, 2.4, 1.8)
-    table = box_object("CoffeeTable|1|1", "coffee table", 2.8, 1.5, 3.3, 2.5, 0.6)
-    cam = Camera(one_room_house(width_m=6.0, objects=(fridge, table)), PARAMS)
+    fridge = box_object("Fridge|1|0", "fridge", 5.0, 1.6, 5.7, 2.4, 1.8)
+    table = box_object("CoffeeTable|1|1", "coffee table", 3.6, 1.5, 4.1, 2.5, 0.6)
+    cam = Camera(one_room_house(width_m=7.0, objects=(fridge, table)), PARAMS)
     frame = cam.render(2.0, 2.0, 0.0)
     by_cat = {i.category: i for i in frame.truth.instances}
     assert by_cat["coffee table"].visible_fraction == pytest.approx(1.0)
     assert 0.2 < by_cat["fridge"].visible_fraction < 0.95
-    assert by_cat["fridge"].distance_m == pytest.approx(2.0, abs=0.02)
+    assert by_cat["fridge"].distance_m == pytest.approx(3.0, abs=0.02)
 
 
 def test_png_carries_the_truth() -> None:
@@ -122,3 +122,16 @@ def test_labels_do_not_change_the_truth() -> None:
     labelled = Camera(house, CameraParams(draw_labels=True)).render(2.0, 2.0, 0.0)
     assert plain.truth == labelled.truth
     assert not np.array_equal(plain.rgb, labelled.rgb)
+
+
+def test_truncated_object_has_a_lower_visible_fraction() -> None:
+    # The fridge ahead, then turned so that about half of it leaves the image on the left.
+    cam = _fridge_room()
+    whole = cam.render(2.0, 2.0, 0.0).truth.instances[0]
+    assert whole.visible_fraction == pytest.approx(1.0)
+    half_fov = math.radians(PARAMS.hfov_deg) / 2.0
+    # The fridge's centre (straight ahead) on the left border of the image.
+    turned = cam.render(2.0, 2.0, -half_fov).truth.instances
+    (inst,) = turned
+    assert inst.box_px[0] == 0
+    assert 0.3 < inst.visible_fraction < 0.7
