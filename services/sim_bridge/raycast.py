@@ -1,9 +1,10 @@
 """Vectorised ray casting on a boolean occupancy grid (the lidar and the camera share it).
 
-Rays are marched at a fixed fraction of a cell; the first blocked sample gives the hit
-cell, and the exact distance is the ray's entry into that cell (slab test), so ranges are
-not quantised to the marching step. Cells outside the grid count as blocked. Lengths in
-metres, angles in radians in the world frame.
+Rays are marched in steps of just under a cell and checked exactly at every cell they
+cross (see :class:`GridRayCaster`); the distance is the ray's entry into the first blocked
+cell, so ranges are not quantised to the step. Cells outside the grid count as blocked.
+Lengths in metres, angles in radians in the world frame. The lidar and the camera
+(paper §V: 2D lidar, RGB-D keyframes) use it.
 """
 
 from __future__ import annotations
