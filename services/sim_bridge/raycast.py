@@ -3,8 +3,8 @@
 Rays are marched in steps of just under a cell and checked exactly at every cell they
 cross (see :class:`GridRayCaster`); the distance is the ray's entry into the first blocked
 cell, so ranges are not quantised to the step. Cells outside the grid count as blocked.
-Lengths in metres, angles in radians in the world frame. The lidar and the camera
-(paper §V: 2D lidar, RGB-D keyframes) use it.
+Lengths in metres, angles in radians in the world frame (paper §V: the 2D lidar and the
+RGB-D keyframes are simulated with it).
 """
 
 from __future__ import annotations
