@@ -140,6 +140,9 @@ class DiffDriveBase:
         tail = np.concatenate([np.cumsum(steps[::-1])[::-1], [0.0]])
         status: BaseStatus = "stopped" if goal.stop or path.shape[0] == 0 else "following"
         self._follow = _Follow(goal=goal, path=path, tail_m=tail, status=status)
+        if path.shape[0] > 1:
+            # Start from the segment nearest the robot (a new path need not start at it).
+            self._follow.progress = self._nearest_segment(path, 0, path.shape[0] - 1)[0]
 
     def step(self, dt_s: float, goal: BaseGoal | None = None) -> None:
         """Advance ``dt_s`` seconds towards ``goal`` (None: keep the current goal)."""
@@ -203,7 +206,15 @@ class DiffDriveBase:
         if n == 1:
             return math.hypot(path[0, 0] - self.x_m, path[0, 1] - self.y_m)
         lo = follow.progress
-        hi = min(n - 1, lo + _PROGRESS_WINDOW)
+        k, s, seg_len = self._nearest_segment(path, lo, min(n - 1, lo + _PROGRESS_WINDOW))
+        follow.progress = k
+        return seg_len * (1.0 - s) + float(follow.tail_m[k + 1])
+
+    def _nearest_segment(
+        self, path: npt.NDArray[np.float64], lo: int, hi: int
+    ) -> tuple[int, float, float]:
+        """Among segments lo..hi-1, the one nearest the robot (the first of equals), the
+        robot's projection on it (0..1) and its length (m)."""
         a = path[lo:hi]
         seg = path[lo + 1 : hi + 1] - a
         seg2 = np.einsum("ij,ij->i", seg, seg)
@@ -212,10 +223,8 @@ class DiffDriveBase:
             s = np.where(seg2 > 1e-18, np.einsum("ij,ij->i", rel, seg) / seg2, 0.0)
         s = np.clip(s, 0.0, 1.0)
         d = np.hypot(rel[:, 0] - s * seg[:, 0], rel[:, 1] - s * seg[:, 1])
-        k = int(np.argmin(d))  # the first of equally near segments
-        follow.progress = lo + k
-        rest = math.sqrt(float(seg2[k])) * (1.0 - float(s[k]))
-        return rest + float(follow.tail_m[lo + k + 1])
+        k = int(np.argmin(d))
+        return lo + k, float(s[k]), math.sqrt(float(seg2[k]))
 
     def _carrot(
         self, follow: _Follow, path: npt.NDArray[np.float64], arc_m: float

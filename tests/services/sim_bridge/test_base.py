@@ -219,3 +219,14 @@ def test_follows_grid_paths_planned_with_a_small_margin_without_contact() -> Non
             assert base.status == "done" and base.collisions == 0, (seed, path[0], path[-1])
             followed += 1
     assert followed >= 6
+
+
+def test_new_goal_starts_from_the_nearest_part_of_its_path() -> None:
+    # A dense path from far behind the robot: the follower joins it where the robot is.
+    house = one_room_house(width_m=10.0, depth_m=3.0)
+    base = _base(6.0, 1.5, house=house)
+    xs = np.arange(1.0, 9.0, 0.05)
+    path = np.stack([xs, np.full_like(xs, 1.5)], axis=1)
+    _run(base, BaseGoal(path, goal_id=1), 20.0)
+    assert base.status == "done"
+    assert base.distance_m < 3.3  # from x = 6 to x = 9, not back to x = 1
