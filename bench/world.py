@@ -38,7 +38,9 @@ from services.sim_bridge.camera import Camera
 from services.sim_bridge.lidar import Lidar
 from services.sim_bridge.simulator import Simulator
 
-PROCTHOR_HOUSE = Path("/work/shared/data/procthor/procthor_train_1.json")
+PROCTHOR_HOUSE = (
+    Path(__file__).resolve().parents[1] / "tests/common/world/data/procthor_train_1.json"
+)
 
 
 def _poses(house: House, n: int, seed: int) -> list[tuple[float, float, float]]:

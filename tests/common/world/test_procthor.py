@@ -14,8 +14,7 @@ from common.world.load import load_house
 from common.world.procthor import asset_sizes, load_procthor, parse_procthor
 from common.world.reachability import unreachable_rooms
 
-HOUSE_JSON = Path("/work/shared/data/procthor/procthor_train_1.json")
-pytestmark = pytest.mark.skipif(not HOUSE_JSON.exists(), reason="shared ProcTHOR house missing")
+HOUSE_JSON = Path(__file__).parent / "data" / "procthor_train_1.json"
 
 
 @pytest.fixture(scope="module")
