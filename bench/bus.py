@@ -190,10 +190,24 @@ def lockstep_overhead(seed: int) -> dict[str, Any]:
         check=False,
     )
     multi_s = time.perf_counter() - start
+    import re
+
+    episode = re.search(r"episode wall ([0-9.]+) s", proc.stdout)
+    digest = re.search(r"trajectory\s+([0-9a-f]{64})", proc.stdout)
+    multi_episode_s = float(episode.group(1)) if episode else float("nan")
+    in_episode_s = in_process.summary.wall_time_s if in_process.summary else float("nan")
     return {
         "in_process_wall_s": in_process_s,
         "multi_process_wall_s": multi_s,
         "ratio": multi_s / in_process_s,
+        "in_process_episode_s": in_episode_s,
+        "multi_process_episode_s": multi_episode_s,
+        "episode_ratio": multi_episode_s / in_episode_s,
+        "same_trajectory": bool(
+            digest
+            and in_process.summary
+            and digest.group(1) == in_process.summary.trajectory_sha256
+        ),
         "sim_time_s": in_process.summary.sim_time_s if in_process.summary else None,
         "multi_process_exit_code": proc.returncode,
     }
@@ -229,10 +243,14 @@ def main(argv: list[str]) -> int:
     if not args.quick:
         overhead = lockstep_overhead(args.seed)
         result["lockstep"] = overhead
+        o = overhead
         print(
-            f"\nlockstep episode (seed {args.seed}): in-process {overhead['in_process_wall_s']:.1f}"
-            f" s, multi-process {overhead['multi_process_wall_s']:.1f} s "
-            f"(ratio {overhead['ratio']:.2f}), sim time {overhead['sim_time_s']}"
+            f"\nlockstep episode (seed {args.seed}, sim time {o['sim_time_s']} s)\n"
+            f"  whole run:    in-process {o['in_process_wall_s']:.1f} s, multi-process "
+            f"{o['multi_process_wall_s']:.1f} s (ratio {o['ratio']:.2f}; includes start-up)\n"
+            f"  episode only: in-process {o['in_process_episode_s']:.1f} s, multi-process "
+            f"{o['multi_process_episode_s']:.1f} s (ratio {o['episode_ratio']:.2f})\n"
+            f"  same trajectory: {o['same_trajectory']}"
         )
     if args.json:
         args.json.write_text(json.dumps(result, indent=2))
