@@ -58,7 +58,8 @@ pairs within the bounds.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -280,13 +281,15 @@ def split_blocks(nav: BoolArray, factor: int) -> BoolArray:
     return np.asarray((top > 0) & (low != top), dtype=bool)
 
 
-def coarsen_labels(label: LabelArray, info: GridInfo, factor: int) -> tuple[LabelArray, GridInfo]:
+def coarsen_labels(
+    label: npt.NDArray[np.integer[Any]], info: GridInfo, factor: int
+) -> tuple[LabelArray, GridInfo]:
     """Pool labels into ``factor`` x ``factor`` blocks (the largest label of the block)."""
     if factor <= 1:
-        return label, info
+        return label.astype(np.int32, copy=False), info
     rows, cols = label.shape
     cr, cc = -(-rows // factor), -(-cols // factor)
-    padded = np.zeros((cr * factor, cc * factor), dtype=np.int32)
+    padded = np.zeros((cr * factor, cc * factor), dtype=label.dtype)
     padded[:rows, :cols] = label
     pooled = padded[0::factor, 0::factor].copy()
     for i in range(factor):
@@ -300,7 +303,7 @@ def coarsen_labels(label: LabelArray, info: GridInfo, factor: int) -> tuple[Labe
         rows=cr,
         cols=cc,
     )
-    return pooled, cinfo
+    return pooled.astype(np.int32, copy=False), cinfo
 
 
 @dataclass(frozen=True)
@@ -313,6 +316,19 @@ class CoarseGraph:
     fine_label: LabelArray
     fine_info: GridInfo
     factor: int
+    _sssp: dict[int, tuple[FloatArray, npt.NDArray[np.int32]]] = field(
+        default_factory=dict, repr=False, compare=False
+    )
+
+    def sssp(self, source: int) -> tuple[FloatArray, npt.NDArray[np.int32]]:
+        """Distances and predecessors of a Dijkstra from node ``source`` (cached: the
+        robot's distances and the route to the chosen waypoint share one)."""
+        if source not in self._sssp:
+            dist, pred = dijkstra(
+                self.graph.csr, directed=True, indices=source, return_predecessors=True
+            )
+            self._sssp[source] = (dist, pred)
+        return self._sssp[source]
 
     def locate(self, xy_m: npt.ArrayLike, snap_m: float) -> tuple[IntArray, npt.NDArray[np.int64]]:
         """(nodes, components) of the points: the nearest navigable fine cell within
@@ -377,7 +393,7 @@ def coarse_graph(
     if fine_label is None:
         fine_label, _ = components(nav)
     if factor > 1:
-        pooled, cinfo = coarsen_labels((fine_label > 0).astype(np.int32), info, factor)
+        pooled, cinfo = coarsen_labels(nav.view(np.int8), info, factor)
         if factor > 2:
             # A block crossed by a sliver would join its two sides: it is no node (a 2x2
             # block can only be split diagonally, which the corner rule mostly covers).
@@ -415,8 +431,12 @@ def corner_nodes(graph: GridGraph) -> IntArray:
     rows, cols = lab.shape
     pad = np.zeros((rows + 2, cols + 2), dtype=np.int32)
     pad[1:-1, 1:-1] = lab
+    single = bool(lab.max(initial=0) <= 1)  # one label (pooled graphs): compare masks
+    mask = pad > 0
 
     def same(dr: int, dc: int) -> BoolArray:
+        if single:
+            return np.asarray(mask[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols])
         return np.asarray(pad[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols] == lab)
 
     corner = np.zeros((rows, cols), dtype=bool)
@@ -448,20 +468,15 @@ def voronoi_dual(graph: GridGraph, seeds: IntArray) -> csr_matrix:
     region = np.full(graph.n_nodes, -1, dtype=np.intp)
     reached = src >= 0
     region[reached] = lut[src[reached]]
-    keys: list[IntArray] = []
-    lengths: list[FloatArray] = []
-    for k in range(graph.forward.shape[1]):
-        v = graph.forward[:, k]
-        rv = np.where(v >= 0, region[v], -1)
-        cross = np.flatnonzero((rv != region) & (rv >= 0) & (region >= 0))
-        if cross.size:
-            a, b = region[cross], rv[cross]
-            keys.append(np.minimum(a, b) * m + np.maximum(a, b))
-            lengths.append(dist[cross] + graph.forward_w[k] + dist[v[cross]])
-    if not keys:
+    fwd = graph.forward
+    rv = region[fwd]  # fwd == -1 reads a wrong entry, masked next
+    cross = (fwd >= 0) & (rv != region[:, None]) & (rv >= 0) & (region[:, None] >= 0)
+    ui, k = np.nonzero(cross)
+    if ui.size == 0:
         return csr_matrix((m, m))
-    key = np.concatenate(keys)
-    length = np.concatenate(lengths)
+    a, b = region[ui], rv[ui, k]
+    key = np.minimum(a, b) * m + np.maximum(a, b)
+    length = dist[ui] + graph.forward_w[k] + dist[fwd[ui, k]]
     order = np.argsort(key, kind="stable")
     key, length = key[order], length[order]
     starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])

@@ -122,7 +122,10 @@ def distances_from(
     src, src_comp = coarse.locate(np.array([source_xy]), gmap.escape_m)
     targets = _points(targets_xy)
     nodes, comp = coarse.locate(targets, SNAP_M)
-    d = distances_from_node(coarse.graph, int(src[0]), nodes)
+    d = np.full(nodes.shape[0], np.inf)
+    if src[0] >= 0:
+        dist = coarse.sssp(int(src[0]))[0]
+        d[nodes >= 0] = dist[nodes[nodes >= 0]]
     # On the same node the graph says 0: the straight line is the better estimate.
     same = nodes == src[0]
     d[same] = np.hypot(*(targets[same] - np.asarray(source_xy, dtype=np.float64)).T)

@@ -203,7 +203,7 @@ def plan_route(
     cg = int(graph.node_of[goal_cell[0] // fac, goal_cell[1] // fac])
     cells: list[tuple[int, int]] | None = None
     if cs >= 0 and cg >= 0:
-        dist, pred = dijkstra(graph.csr, directed=True, indices=cs, return_predecessors=True)
+        dist, pred = coarse.sssp(cs)
         if not np.isfinite(dist[cg]):
             return Unreachable("the goal is not connected to the start through known free space")
         chain = [cg]
