@@ -23,8 +23,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-PING = "coexplore/bench/ping"
-PONG = "coexplore/bench/pong"
+from common import keys
+
+PING = keys.bench_ping()
+PONG = keys.bench_pong()
 
 
 def _raw_session(endpoint: str) -> Any:

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 ROOT = "coexplore"
 
-#: The services that take part in the lockstep barrier, in start order.
-SERVICES = ("sim_bridge", "mapping", "perception", "vlm_stub", "mission", "planner")
+#: The services that take part in the lockstep barrier.
+SERVICES = ("sim_bridge", "mapping", "perception", "mission", "planner")
 
 
 def _key(robot_id: str, topic: str) -> str:
@@ -99,3 +99,12 @@ def all_liveliness(robot_id: str) -> str:
 
 def everything(robot_id: str) -> str:
     return _key(robot_id, "**")
+
+
+def bench_ping() -> str:
+    """The ping-pong benchmark's keys (``coexplore bench bus``), outside any robot."""
+    return f"{ROOT}/bench/ping"
+
+
+def bench_pong() -> str:
+    return f"{ROOT}/bench/pong"
