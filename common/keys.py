@@ -7,9 +7,6 @@ from __future__ import annotations
 
 ROOT = "coexplore"
 
-#: The services that take part in the lockstep barrier.
-SERVICES = ("sim_bridge", "mapping", "perception", "mission", "planner")
-
 
 def _key(robot_id: str, topic: str) -> str:
     if not robot_id or "/" in robot_id or any(c in robot_id for c in "*$?#"):
