@@ -9,6 +9,8 @@ of the kitchen).
 
 from __future__ import annotations
 
+import math
+
 from common.msgs import Pose2D
 from common.world.house import Door, House, Room, WallSegment, WorldObject, box, rectangle
 
@@ -28,6 +30,7 @@ def _obj(
     yaw: float = 0.0,
     blocks: bool = True,
     base: float = 0.0,
+    front: float = 0.0,
 ) -> WorldObject:
     return WorldObject(
         instance_id=instance_id,
@@ -39,6 +42,7 @@ def _obj(
         blocks=blocks,
         room_id=room_id,
         base_m=base,
+        yaw_rad=front,
     )
 
 
@@ -56,13 +60,13 @@ def two_room_house(resolution_m: float = 0.05) -> House:
     door = Door(door_id="door|1|2", room_a=1, room_b=2, a=(5.0, 3.7), b=(5.0, 4.6))
     fx, fy = TWO_ROOM_FRIDGE_XY_M
     objects = (
-        _obj("Sofa|1|0", "sofa", 2.0, 4.45, 2.0, 0.9, 0.85, 1),
+        _obj("Sofa|1|0", "sofa", 2.0, 4.45, 2.0, 0.9, 0.85, 1, front=-math.pi / 2),
         _obj("CoffeeTable|1|1", "coffee table", 2.0, 3.2, 1.1, 0.6, 0.45, 1),
         _obj("DiningTable|1|2", "dining table", 3.6, 1.0, 1.2, 0.9, 0.75, 1),
         _obj("TVStand|1|3", "tv stand", 0.3, 2.0, 0.4, 1.4, 0.55, 1),
         _obj("Television|1|4", "television", 0.3, 2.0, 0.15, 1.1, 0.65, 1, blocks=False, base=0.55),
-        _obj("Fridge|2|0", "fridge", fx, fy, 0.7, 0.7, 1.8, 2),
-        _obj("CounterTop|2|1", "counter top", 7.65, 2.6, 0.6, 1.8, 0.9, 2),
+        _obj("Fridge|2|0", "fridge", fx, fy, 0.7, 0.7, 1.8, 2, front=math.pi),
+        _obj("CounterTop|2|1", "counter top", 7.65, 2.6, 0.6, 1.8, 0.9, 2, front=math.pi),
         _obj("GarbageCan|2|2", "garbage can", 5.35, 0.35, 0.4, 0.4, 0.6, 2),
     )
     return House.build(

@@ -114,6 +114,8 @@ _RECEPTACLES = {"CounterTop", "DiningTable", "Desk", "Dresser", "SideTable", "Sh
 #: Types that stand in the middle of a room rather than against a wall.
 _MIDDLE = {"DiningTable", "CoffeeTable", "Cart", "Ottoman", "DogBed"}
 _INCLUDE_PROBABILITY = {1: 0.3, 2: 0.85}
+#: The direction an object against wall ``side`` faces (0 bottom, 1 right, 2 top, 3 left).
+_FACING = (math.pi / 2, math.pi, -math.pi / 2, 0.0)
 
 
 @lru_cache(maxsize=1)
@@ -514,6 +516,7 @@ class _RoomFurnisher:
         base: float = 0.0,
         group: int | None = None,
         member: int = 0,
+        yaw: float = 0.0,
     ) -> WorldObject:
         if group is None:
             instance = f"{object_type}|{self.room.room_id}|{self.counter}"
@@ -531,12 +534,14 @@ class _RoomFurnisher:
             blocks=blocks,
             room_id=self.room.room_id,
             base_m=base,
+            yaw_rad=yaw,
         )
         self.placed.append((b, obj))
         return obj
 
-    def _against_wall(self, w: float, d: float, corner: bool) -> _Box | None:
-        """A box of width w (along the wall) and depth d with its back to a wall."""
+    def _against_wall(self, w: float, d: float, corner: bool) -> tuple[_Box, float] | None:
+        """A box of width w (along the wall) and depth d with its back to a wall, and the
+        direction its front faces."""
         inner = self.inner
         for _ in range(25):
             side = int(self.rng.integers(4))
@@ -557,7 +562,7 @@ class _RoomFurnisher:
             else:  # left wall
                 b = _Box(inner.x0, inner.y0 + pos, inner.x0 + d, inner.y0 + pos + w)
             if self._free(b):
-                return b
+                return b, _FACING[side]
         return None
 
     def _in_middle(self, w: float, d: float, clearance: float) -> _Box | None:
@@ -581,10 +586,12 @@ class _RoomFurnisher:
             return []
         ann = placement_annotations()
         w, h, d = self._size(object_type)
+        yaw = 0.0
         if object_type in _MIDDLE:
             b = self._in_middle(w, d, clearance=0.9 if object_type == "DiningTable" else 0.6)
         else:
-            b = self._against_wall(w, d, corner=bool(ann["inCorner"].get(object_type)))
+            walled = self._against_wall(w, d, corner=bool(ann["inCorner"].get(object_type)))
+            b, yaw = walled if walled is not None else (None, 0.0)
         if b is None:
             return []
         if object_type == "Painting":
@@ -592,11 +599,11 @@ class _RoomFurnisher:
         group = self.counter
         self.counter += 1
         if object_type in ("DiningTable", "Desk"):
-            out = [self._make(object_type, b, h, group=group, member=0)]
+            out = [self._make(object_type, b, h, group=group, member=0, yaw=yaw)]
             out += self._chairs(b, group, n_max=1 if object_type == "Desk" else 6)
             return out
         if object_type == "TVStand":
-            out = [self._make(object_type, b, h, group=group, member=0)]
+            out = [self._make(object_type, b, h, group=group, member=0, yaw=yaw)]
             if "television" not in self.exclude:
                 tw, th, td = self._size("Television")
                 long_side = max(b.x1 - b.x0, b.y1 - b.y0)
@@ -608,10 +615,12 @@ class _RoomFurnisher:
                 else:
                     tv = _Box(cx - td / 2, cy - tw / 2, cx + td / 2, cy + tw / 2)
                 out.append(
-                    self._make("Television", tv, th, blocks=False, base=h, group=group, member=1)
+                    self._make(
+                        "Television", tv, th, blocks=False, base=h, group=group, member=1, yaw=yaw
+                    )
                 )
             return out
-        obj = self._make(object_type, b, h, group=group, member=0)
+        obj = self._make(object_type, b, h, group=group, member=0, yaw=yaw)
         return [obj]
 
     def _chairs(self, table: _Box, group: int, n_max: int) -> list[WorldObject]:
@@ -627,11 +636,15 @@ class _RoomFurnisher:
             _Box(table.x0 - size - 0.02, cy - size / 2, table.x0 - 0.02, cy + size / 2),
             _Box(table.x1 + 0.02, cy - size / 2, table.x1 + size + 0.02, cy + size / 2),
         ]
+        # Each chair faces the table: from below +y, from above -y, from the left +x.
+        facing = (math.pi / 2, -math.pi / 2, 0.0, math.pi)
         order = self.rng.permutation(len(sides))
         for k in order[: min(n_max, 4)]:
             b = sides[int(k)]
             if self._free(b, gap=0.0):
-                out.append(self._make("Chair", b, ch, group=group, member=len(out) + 1))
+                out.append(
+                    self._make("Chair", b, ch, group=group, member=len(out) + 1, yaw=facing[int(k)])
+                )
         return out
 
     def _painting(self, w: float, h: float) -> list[WorldObject]:
@@ -657,7 +670,7 @@ class _RoomFurnisher:
             if any(b.overlaps(p) for p, o in self.placed if o.category == "painting"):
                 continue
             base = round(float(self.rng.uniform(1.2, 1.6)), 3)
-            return [self._make("Painting", b, h, blocks=False, base=base)]
+            return [self._make("Painting", b, h, blocks=False, base=base, yaw=_FACING[side])]
         return []
 
     def put_on_top(self, object_type: str) -> list[WorldObject]:

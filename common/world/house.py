@@ -73,7 +73,8 @@ class Door:
 class WorldObject:
     """An object instance: lower-case category words (``"dining table"``), centre and
     footprint polygon in the plane (m), height of its top ``height_m`` above its base at
-    ``base_m`` above the floor, whether it blocks the lidar and the robot, and its room."""
+    ``base_m`` above the floor, whether it blocks the lidar and the robot, its room and
+    the direction its front faces."""
 
     instance_id: str
     category: str
@@ -84,6 +85,8 @@ class WorldObject:
     blocks: bool
     room_id: int | None
     base_m: float = 0.0
+    #: the direction its front faces (rad, map frame): a sofa's seat, a bed's foot
+    yaw_rad: float = 0.0
 
     @property
     def top_m(self) -> float:

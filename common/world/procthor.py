@@ -273,6 +273,8 @@ def _object(obj: dict[str, Any], rooms: tuple[Room, ...], *, top_level: bool) ->
         blocks=blocks,
         room_id=room_id,
         base_m=base,
+        # Local +z (the front) points to world (sin θ, cos θ) in (x, z).
+        yaw_rad=math.atan2(math.cos(math.radians(rotation)), math.sin(math.radians(rotation))),
     )
 
 

@@ -184,7 +184,8 @@ class Camera:
             ]
             or [0.0]
         )
-        self._edges = [_edges_of(o) for o in house.objects]
+        self._edges = [_edges_of(o.footprint) for o in house.objects]
+        self._parts = [_parts_of(o) for o in house.objects]
         palette = np.concatenate(
             [_CEILING[None, :], self._wall_lut, self._floor_lut, self._object_rgb], axis=0
         )
@@ -333,70 +334,129 @@ class Camera:
         dir_s = np.sin(angles)
         for i in candidates:
             obj = objs[int(i)]
-            t_in, t_out = _ray_polygon(x_m, y_m, dir_c, dir_s, self._edges[int(i)])
-            hit = (t_out > _NEAR_M) & (t_in <= t_out)
-            hit_cols = np.nonzero(hit)[0]
-            if hit_cols.size == 0:
+            box = _box_columns(
+                x_m,
+                y_m,
+                dir_c,
+                dir_s,
+                self._edges[int(i)],
+                obj.base_m,
+                obj.top_m,
+                self._col_cos,
+                cam_h,
+                fy,
+                cy,
+                0,
+                p.width_px,
+            )
+            if box is None:
                 continue
-            c0, c1 = int(hit_cols[0]), int(hit_cols[-1]) + 1
-            hit_w = hit[c0:c1]
-            col_cos = self._col_cos[c0:c1]
-            t0 = np.maximum(t_in[c0:c1], _NEAR_M)
-            t1 = np.maximum(t_out[c0:c1], t0)
-            z0 = t0 * col_cos
-            z1 = t1 * col_cos
-            top_front = cy - fy * (obj.top_m - cam_h) / z0
-            top_back = cy - fy * (obj.top_m - cam_h) / z1
-            bot_front = cy - fy * (obj.base_m - cam_h) / z0
-            bot_back = cy - fy * (obj.base_m - cam_h) / z1
-            top = np.minimum(top_front, top_back)
-            bot = np.maximum(bot_front, bot_back)
-            r0 = int(np.clip(np.floor(top[hit_w].min() - 0.5), 0, H))
-            r1 = int(np.clip(np.ceil(bot[hit_w].max() + 0.5), 0, H))
+            c0, c1 = box.c0, box.c1
+            r0 = int(np.clip(np.floor(box.top[box.hit].min() - 0.5), 0, H))
+            r1 = int(np.clip(np.ceil(box.bot[box.hit].max() + 0.5), 0, H))
             if r1 <= r0:
                 continue
-            v = self._v[r0:r1, None]
-            inside = (v >= top[None, :]) & (v < bot[None, :]) & hit_w[None, :]
-            # The whole silhouette, as if the image had no borders: the pixels in view,
-            # scaled by how much of the columns' heights and of the object's width is in view.
-            heights = np.maximum(bot - top, 0.0)[hit_w]
-            clipped = np.maximum(np.minimum(bot, H) - np.maximum(top, 0.0), 0.0)[hit_w]
+            # The whole silhouette (union of the parts), as if the image had no borders.
+            union = np.zeros((r1 - r0, c1 - c0), dtype=bool)
+            drew = False
+            for part_edges, base_m, top_m in self._parts[int(i)]:
+                part = _box_columns(
+                    x_m,
+                    y_m,
+                    dir_c,
+                    dir_s,
+                    part_edges,
+                    base_m,
+                    top_m,
+                    self._col_cos,
+                    cam_h,
+                    fy,
+                    cy,
+                    c0,
+                    c1,
+                )
+                if part is not None:
+                    drew |= self._draw_part(
+                        part,
+                        base_m,
+                        top_m,
+                        r0,
+                        r1,
+                        c0,
+                        union,
+                        palette_idx,
+                        bright,
+                        depth,
+                        object_index,
+                        palette_offset + int(i),
+                        int(i),
+                    )
+            heights = np.maximum(box.bot - box.top, 0.0)[box.hit]
+            clipped = np.maximum(np.minimum(box.bot, H) - np.maximum(box.top, 0.0), 0.0)[box.hit]
             v_ratio = float(heights.sum()) / max(float(clipped.sum()), 1e-9)
-            n_in = int(inside.sum())
+            n_in = int(union.sum())
             ratio = max(1.0, v_ratio) * self._width_ratio(x_m, y_m, yaw_rad, obj, c1 - c0)
             full_px[int(i)] = n_in if ratio < 1.0 + 1e-6 else max(n_in, round(n_in * ratio))
-            # Depth: the front face, or the top/bottom plane where it shows.
-            on_top = v < top_front[None, :]
-            on_bot = v >= bot_front[None, :]
-            z_pix = np.broadcast_to(z0[None, :], inside.shape)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                if obj.top_m < cam_h:
-                    z_top_plane = fy * (cam_h - obj.top_m) / (v - cy)
-                    z_pix = np.where(on_top, np.clip(z_top_plane, z0, z1), z_pix)
-                if obj.base_m > cam_h:
-                    z_bot_plane = fy * (obj.base_m - cam_h) / (cy - v)
-                    z_pix = np.where(on_bot, np.clip(z_bot_plane, z0, z1), z_pix)
-            sub_depth = depth[r0:r1, c0:c1]
-            draw = inside & (z_pix < sub_depth)
-            if not draw.any():
-                continue
-            # Box edges darker, so that its shape reads.
-            edge = np.zeros(c1 - c0, dtype=bool)
-            edge[0] = edge[-1] = True
-            change = np.nonzero(hit_w[1:] != hit_w[:-1])[0]
-            edge[change] = True
-            edge[np.minimum(change + 1, c1 - c0 - 1)] = True
-            outline = (
-                edge[None, :]
-                | (np.abs(v - top[None, :]) < 1.0)
-                | (np.abs(v - top_front[None, :]) < 0.75)
-            )
-            shade = 5 + (on_top | on_bot) + 2 * outline
-            np.copyto(sub_depth, z_pix, where=draw)
-            np.copyto(bright[r0:r1, c0:c1], shade, where=draw)
-            palette_idx[r0:r1, c0:c1][draw] = palette_offset + int(i)
-            object_index[r0:r1, c0:c1][draw] = int(i)
         return full_px
+
+    def _draw_part(
+        self,
+        part: _Columns,
+        base_m: float,
+        top_m: float,
+        r0: int,
+        r1: int,
+        c0: int,
+        union: npt.NDArray[np.bool_],
+        palette_idx: npt.NDArray[np.int32],
+        bright: npt.NDArray[np.int32],
+        depth: F64Array,
+        object_index: npt.NDArray[np.int32],
+        palette_entry: int,
+        index: int,
+    ) -> bool:
+        """Draw one box of an object within rows r0:r1 (its columns part.c0:part.c1); add
+        its silhouette to ``union`` (the object's window from column c0)."""
+        k = self.intrinsics
+        cam_h = self.params.height_m
+        fy, cy = k.fy_px, k.cy_px
+        pc0, pc1 = part.c0, part.c1
+        v = self._v[r0:r1, None]
+        inside = (v >= part.top[None, :]) & (v < part.bot[None, :]) & part.hit[None, :]
+        union[:, pc0 - c0 : pc1 - c0] |= inside
+        # Depth: the front face, or the top/bottom plane where it shows.
+        on_top = v < part.top_front[None, :]
+        on_bot = v >= part.bot_front[None, :]
+        z_pix = np.broadcast_to(part.z0[None, :], inside.shape)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if top_m < cam_h:
+                z_top_plane = fy * (cam_h - top_m) / (v - cy)
+                z_pix = np.where(on_top, np.clip(z_top_plane, part.z0, part.z1), z_pix)
+            if base_m > cam_h:
+                z_bot_plane = fy * (base_m - cam_h) / (cy - v)
+                z_pix = np.where(on_bot, np.clip(z_bot_plane, part.z0, part.z1), z_pix)
+        sub_depth = depth[r0:r1, pc0:pc1]
+        draw = inside & (z_pix < sub_depth)
+        if not draw.any():
+            return False
+        # Box edges darker, so that its shape reads.
+        width = pc1 - pc0
+        edge = np.zeros(width, dtype=bool)
+        edge[0] = edge[-1] = True
+        change = np.nonzero(part.hit[1:] != part.hit[:-1])[0]
+        edge[change] = True
+        edge[np.minimum(change + 1, width - 1)] = True
+        outline = (
+            edge[None, :]
+            | (np.abs(v - part.top[None, :]) < 1.0)
+            | (np.abs(v - part.top_front[None, :]) < 0.75)
+        )
+        shade = 5 + (on_top | on_bot) + 2 * outline
+        np.copyto(sub_depth, z_pix, where=draw)
+        np.copyto(bright[r0:r1, pc0:pc1], shade, where=draw)
+        palette_idx[r0:r1, pc0:pc1][draw] = palette_entry
+        object_index[r0:r1, pc0:pc1][draw] = index
+        return True
 
     def _width_ratio(
         self, x_m: float, y_m: float, yaw_rad: float, obj: WorldObject, cols_in_view: int
@@ -489,9 +549,133 @@ class Camera:
         return np.asarray(pil, dtype=np.uint8)
 
 
-def _edges_of(obj: WorldObject) -> F64Array:
-    """(E, 4) edges (ax, ay, bx, by) of the footprint, counter-clockwise."""
-    pts = list(obj.footprint)
+@dataclass(frozen=True)
+class _Columns:
+    """A box seen in image columns c0:c1: which columns its rays hit, the depths (z) of
+    entry and exit, and the image rows of its top and bottom (front face and silhouette)."""
+
+    c0: int
+    c1: int
+    hit: npt.NDArray[np.bool_]
+    z0: F64Array
+    z1: F64Array
+    top: F64Array
+    bot: F64Array
+    top_front: F64Array
+    bot_front: F64Array
+
+
+def _box_columns(
+    x_m: float,
+    y_m: float,
+    dir_c: F64Array,
+    dir_s: F64Array,
+    edges: F64Array,
+    base_m: float,
+    top_m: float,
+    col_cos: F64Array,
+    cam_h: float,
+    fy: float,
+    cy: float,
+    c_lo: int,
+    c_hi: int,
+) -> _Columns | None:
+    """The box (footprint ``edges`` from ``base_m`` to ``top_m``) in columns c_lo:c_hi."""
+    t_in, t_out = _ray_polygon(x_m, y_m, dir_c[c_lo:c_hi], dir_s[c_lo:c_hi], edges)
+    hit = (t_out > _NEAR_M) & (t_in <= t_out)
+    cols = np.nonzero(hit)[0]
+    if cols.size == 0:
+        return None
+    a, b = int(cols[0]), int(cols[-1]) + 1
+    cc = col_cos[c_lo + a : c_lo + b]
+    t0 = np.maximum(t_in[a:b], _NEAR_M)
+    t1 = np.maximum(t_out[a:b], t0)
+    z0, z1 = t0 * cc, t1 * cc
+    top_front = cy - fy * (top_m - cam_h) / z0
+    bot_front = cy - fy * (base_m - cam_h) / z0
+    top = np.minimum(top_front, cy - fy * (top_m - cam_h) / z1)
+    bot = np.maximum(bot_front, cy - fy * (base_m - cam_h) / z1)
+    return _Columns(c_lo + a, c_lo + b, hit[a:b], z0, z1, top, bot, top_front, bot_front)
+
+
+#: Furniture drawn as parts rather than one box (a table is a top on legs).
+_TABLES = frozenset({"dining table", "coffee table", "side table", "desk"})
+_SEATS = frozenset({"sofa", "arm chair"})
+
+
+def _parts_of(obj: WorldObject) -> list[tuple[F64Array, float, float]]:
+    """The boxes (edges, base, top) that draw ``obj``: tables as a top on four legs,
+    chairs and stools as a seat on legs (chairs with a back), beds as a mattress with a
+    headboard, sofas and arm chairs as a seat with a back and arms; anything else as its
+    box. Parts are laid out in the object's frame (front along ``yaw_rad``)."""
+    whole = [(_edges_of(obj.footprint), obj.base_m, obj.top_m)]
+    cat = obj.category
+    if cat not in _TABLES | _SEATS | {"chair", "stool", "bed"} or len(obj.footprint) != 4:
+        return whole
+    fx, fy = math.cos(obj.yaw_rad), math.sin(obj.yaw_rad)
+    gx, gy = -fy, fx  # to the object's left
+    pts = np.array(obj.footprint)
+    rel = pts - np.array([obj.x_m, obj.y_m])
+    along_f = rel @ np.array([fx, fy])
+    along_g = rel @ np.array([gx, gy])
+    w0, w1 = float(along_f.min()), float(along_f.max())  # back .. front
+    u0, u1 = float(along_g.min()), float(along_g.max())  # right .. left
+    depth, width = w1 - w0, u1 - u0
+    base, top, h = obj.base_m, obj.top_m, obj.height_m
+
+    def rect(a0: float, a1: float, b0: float, b1: float) -> F64Array:
+        corners = [(a0, b0), (a1, b0), (a1, b1), (a0, b1)]
+        return _edges_of(
+            tuple((obj.x_m + u * gx + w * fx, obj.y_m + u * gy + w * fy) for u, w in corners)
+        )
+
+    def legs(bottom: float, under: float) -> list[tuple[F64Array, float, float]]:
+        leg = min(0.06, width / 4.0, depth / 4.0)
+        inset = min(0.02, leg / 2.0)
+        out = []
+        for a in (u0 + inset, u1 - inset - leg):
+            for b in (w0 + inset, w1 - inset - leg):
+                out.append((rect(a, a + leg, b, b + leg), bottom, under))
+        return out
+
+    if cat in _TABLES:
+        slab = min(0.05, 0.3 * h)
+        return [(rect(u0, u1, w0, w1), top - slab, top), *legs(base, top - slab)]
+    if cat == "stool":
+        slab = min(0.05, 0.3 * h)
+        return [(rect(u0, u1, w0, w1), top - slab, top), *legs(base, top - slab)]
+    if cat == "chair":
+        seat = base + min(0.45, 0.5 * h)
+        slab = min(0.05, 0.1 * h)
+        back = min(0.06, depth / 5.0)
+        return [
+            (rect(u0, u1, w0, w1), seat - slab, seat),
+            (rect(u0, u1, w0, w0 + back), seat, top),
+            *legs(base, seat - slab),
+        ]
+    if cat == "bed":
+        mattress = base + min(0.55, h)
+        head = min(0.08, depth / 5.0)
+        return [
+            (rect(u0, u1, w0 + head, w1), base, mattress),
+            (rect(u0, u1, w0, w0 + head), base, top),
+        ]
+    # Sofas and arm chairs.
+    seat = base + min(0.45, 0.6 * h)
+    back = min(0.2, depth / 3.0)
+    arm = min(0.15, width / 6.0)
+    arm_top = base + min(0.65, 0.8 * h)
+    return [
+        (rect(u0 + arm, u1 - arm, w0 + back, w1), base, seat),
+        (rect(u0, u1, w0, w0 + back), base, top),
+        (rect(u0, u0 + arm, w0 + back, w1), base, arm_top),
+        (rect(u1 - arm, u1, w0 + back, w1), base, arm_top),
+    ]
+
+
+def _edges_of(footprint: tuple[tuple[float, float], ...]) -> F64Array:
+    """(E, 4) edges (ax, ay, bx, by) of a convex polygon, counter-clockwise."""
+    pts = list(footprint)
     area2 = sum(
         pts[i][0] * pts[(i + 1) % len(pts)][1] - pts[(i + 1) % len(pts)][0] * pts[i][1]
         for i in range(len(pts))
@@ -507,20 +691,17 @@ def _ray_polygon(
     x_m: float, y_m: float, dir_c: F64Array, dir_s: F64Array, edges: F64Array
 ) -> tuple[F64Array, F64Array]:
     """Entry and exit distances of rays from (x, y) through a convex counter-clockwise
-    polygon (Cyrus-Beck); t_in > t_out where a ray misses."""
-    t_in = np.full(dir_c.shape, -np.inf)
-    t_out = np.full(dir_c.shape, np.inf)
-    for ax, ay, bx, by in edges:
-        # Outward normal of a counter-clockwise edge.
-        nx, ny = by - ay, -(bx - ax)
-        num = nx * (ax - x_m) + ny * (ay - y_m)
-        den = nx * dir_c + ny * dir_s
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = num / den
-        entering = den < -1e-12
-        exiting = den > 1e-12
-        t_in = np.where(entering, np.maximum(t_in, t), t_in)
-        t_out = np.where(exiting, np.minimum(t_out, t), t_out)
-        parallel_out = (~entering) & (~exiting) & (num < 0)
-        t_out = np.where(parallel_out, -np.inf, t_out)
+    polygon (Cyrus-Beck), all edges at once; t_in > t_out where a ray misses."""
+    # Outward normals of the counter-clockwise edges.
+    nx = edges[:, 3] - edges[:, 1]
+    ny = edges[:, 0] - edges[:, 2]
+    num = nx * (edges[:, 0] - x_m) + ny * (edges[:, 1] - y_m)  # (E,)
+    den = nx[:, None] * dir_c[None, :] + ny[:, None] * dir_s[None, :]  # (E, W)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = num[:, None] / den
+    t_in: F64Array = np.where(den < -1e-12, t, -np.inf).max(axis=0)
+    t_out: F64Array = np.where(den > 1e-12, t, np.inf).min(axis=0)
+    # A ray parallel to an edge and outside it misses.
+    outside = ((np.abs(den) <= 1e-12) & (num[:, None] < 0)).any(axis=0)
+    t_out = np.where(outside, -np.inf, t_out)
     return t_in, t_out
