@@ -179,46 +179,42 @@ def grid_graph(
     """
     rows, cols = label.shape
     res = info.resolution_m
+    w = cols + 2
     is_node = label > 0
-    n = int(np.count_nonzero(is_node))
-    node_of = np.full((rows, cols), -1, dtype=np.int32)
-    node_of[is_node] = np.arange(n, dtype=np.int32)
-    pad_node = np.full((rows + 2, cols + 2), -1, dtype=np.int32)
-    pad_node[1:-1, 1:-1] = node_of
+    pad_lab = np.zeros((rows + 2, w), dtype=np.int32)
+    pad_lab[1:-1, 1:-1] = label
+    base = np.flatnonzero(pad_lab.reshape(-1) > 0)  # padded flat index of each node
+    n = base.size
+    pad_node = np.full((rows + 2) * w, -1, dtype=np.int32)
+    pad_node[base] = np.arange(n, dtype=np.int32)
     # hp[1+r, 1+c]: edge (r, c)-(r, c+1); vp[1+r, 1+c]: edge (r, c)-(r+1, c).
-    hp = np.zeros((rows + 2, cols + 2), dtype=bool)
-    vp = np.zeros((rows + 2, cols + 2), dtype=bool)
+    hp = np.zeros((rows + 2, w), dtype=bool)
+    vp = np.zeros((rows + 2, w), dtype=bool)
     hp[1:-1, 1:-2] = (label[:, :-1] == label[:, 1:]) & is_node[:, :-1]
     vp[1:-2, 1:-1] = (label[:-1, :] == label[1:, :]) & is_node[:-1, :]
     if h_edge is not None:
         hp[1:-1, 1:-2] &= h_edge
     if v_edge is not None:
         vp[1:-2, 1:-1] &= v_edge
-
-    def horiz(dr: int, dc: int) -> BoolArray:
-        """At each cell (r, c): the edge from (r+dr, c) to (r+dr, c+dc)."""
-        r0, c0 = 1 + dr, 1 + min(dc, 0)
-        return np.asarray(hp[r0 : r0 + rows, c0 : c0 + cols])
-
-    def vert(dr: int, dc: int) -> BoolArray:
-        """At each cell (r, c): the edge from (r, c+dc) to (r+dr, c+dc)."""
-        r0, c0 = 1 + min(dr, 0), 1 + dc
-        return np.asarray(vp[r0 : r0 + rows, c0 : c0 + cols])
-
-    neigh = np.empty((n, 8), dtype=np.int32)
+    hf, vf = hp.reshape(-1), vp.reshape(-1)
+    # Orthogonal edges at each node, then diagonals through both orthogonal neighbours
+    # (gathers at the nodes: cheaper than masking whole arrays eight times).
+    east, west = hf[base], hf[base - 1]
+    south, north = vf[base], vf[base - w]
     ok = np.empty((n, 8), dtype=bool)
+    ok[:, 0] = north & hf[base - w - 1] & west & vf[base - w - 1]  # (-1, -1)
+    ok[:, 1] = north
+    ok[:, 2] = north & hf[base - w] & east & vf[base - w + 1]  # (-1, +1)
+    ok[:, 3] = west
+    ok[:, 4] = east
+    ok[:, 5] = south & hf[base + w - 1] & west & vf[base - 1]  # (+1, -1)
+    ok[:, 6] = south
+    ok[:, 7] = south & hf[base + w] & east & vf[base + 1]  # (+1, +1)
+    offsets = np.array([dr * w + dc for dr, dc in _OFFSETS], dtype=np.intp)
+    neigh = pad_node[base[:, None] + offsets[None, :]]
     counts = np.zeros(n, dtype=np.int64)
-    for k, (dr, dc) in enumerate(_OFFSETS):
-        if dr == 0:
-            allowed = horiz(0, dc)
-        elif dc == 0:
-            allowed = vert(dr, 0)
-        else:
-            allowed = vert(dr, 0) & horiz(dr, dc) & horiz(0, dc) & vert(dr, dc)
-        column = allowed[is_node]
-        ok[:, k] = column
-        counts += column  # (a row sum of a narrow bool array is slow in numpy)
-        neigh[:, k] = pad_node[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols][is_node]
+    for k in range(8):
+        counts += ok[:, k]  # (a row sum of a narrow bool array is slow in numpy)
     weights = np.array([res * _SQRT2 if dr and dc else res for dr, dc in _OFFSETS])
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=indptr[1:])
@@ -226,13 +222,14 @@ def grid_graph(
     data = np.broadcast_to(weights, (n, 8))[ok]
     csr = csr_matrix((data, indices, indptr), shape=(n, n))
     csr.has_sorted_indices = True
-    rr, cc = np.nonzero(is_node)
+    rr, cc = np.divmod(base, w)
+    node_of = pad_node.reshape(rows + 2, w)[1:-1, 1:-1]
     forward = np.where(ok[:, _FORWARD], neigh[:, _FORWARD], -1)
     return GridGraph(
         info=info,
         label=label,
         node_of=node_of,
-        rc=np.stack([rr, cc], axis=1),
+        rc=np.stack([rr - 1, cc - 1], axis=1),
         csr=csr,
         forward=forward,
         forward_w=weights[list(_FORWARD)],
