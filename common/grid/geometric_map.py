@@ -20,6 +20,7 @@ from common.grid.frontiers import FrontierCluster, extract_frontiers
 from common.grid.geodesic import (
     CoarseGraph,
     coarse_graph,
+    coarser_graph,
     components,
     distances_from_node,
     exact_pairwise,
@@ -74,10 +75,11 @@ class GeometricMap:
         """The coarser graph of the pairwise distances (the same one when the two
         resolutions agree)."""
         p = self.params
-        if round(p.pairwise_resolution_m / self.info.resolution_m) == round(
-            p.geodesic_resolution_m / self.info.resolution_m
-        ):
+        factor = round(p.pairwise_resolution_m / self.info.resolution_m)
+        if factor == self.coarse.factor:
             return self.coarse
+        if factor == 2 * self.coarse.factor:
+            return coarser_graph(self.coarse)
         return coarse_graph(self.nav, self.info, p.pairwise_resolution_m, fine_label=self.labels)
 
     @property

@@ -42,10 +42,10 @@ class GridParams(BaseModel):
     frontier_snap_m: float = 1.0
     #: Cell size [m] of the coarse grid of the robot's distances and of the path corridor.
     geodesic_resolution_m: float = 0.1
-    #: Cell size [m] of the grid of the one-pass pairwise waypoint distances (the same
-    #: graph as the robot's when equal to ``geodesic_resolution_m``; coarser is faster,
-    #: with blocks crossed by slivers left out, see common/grid/geodesic.py).
-    pairwise_resolution_m: float = 0.1
+    #: Cell size [m] of the graph of the one-pass pairwise waypoint distances: twice
+    #: ``geodesic_resolution_m`` (built from that graph, 4x fewer nodes), equal to it (the
+    #: same graph), or any multiple of the cell (see common/grid/geodesic.py).
+    pairwise_resolution_m: float = 0.2
     #: Spacing [m] of the lattice of extra seeds of the one-pass pairwise distances, and
     #: the least spacing [m] between the corner seeds (see common/grid/geodesic.py).
     pairwise_seed_spacing_m: float = 0.8
