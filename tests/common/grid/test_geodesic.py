@@ -123,3 +123,23 @@ def test_pairwise_in_an_empty_room_is_within_the_bound_of_the_coarse_distance() 
     exact = exact_pairwise(coarse.graph, coarse.nodes_for(pts, 1.0))
     assert np.all(approx >= exact - 1e-9)
     assert np.all(approx <= 1.25 * exact + 2 * S_PAIR)
+
+
+def test_a_sliver_is_not_cut_through_by_the_coarser_pairwise_graph() -> None:
+    """A one-cell wall of non-navigable cells with a gap at one end: the pair on either
+    side near the closed end is far apart, on every graph."""
+    rows, cols = 100, 100
+    cells = np.zeros((rows, cols), dtype=np.int8)
+    info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=rows, cols=cols)
+    gmap = GeometricMap(cells, info, P)
+    nav = np.ones((rows, cols), dtype=bool)
+    nav[:80, 41] = False  # the sliver (inflation alone never leaves one this thin)
+    gmap.__dict__["nav"] = nav
+    pts = np.array([[1.9, 0.5], [2.3, 0.5]])  # either side of x = 2.05 m, near y = 0
+    exact = exact_fine(gmap, pts)[0, 1]
+    assert exact > 7.0  # round the end of the sliver at y = 4 m
+    assert gmap.pairwise_coarse.factor == 4
+    pw = pairwise_distances(gmap, pts)[0, 1]
+    row = distances_from(gmap, (1.9, 0.5), pts[1:])[0]
+    assert pw >= exact - (2 * S_PAIR + 0.03 * exact)
+    assert abs(row - exact) <= 2 * S + 0.03 * exact
