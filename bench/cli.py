@@ -11,6 +11,7 @@ BENCHMARKS: dict[str, str] = {
     "geometry": "occupancy grid, frontiers, geodesic distances (issue: mapping)",
     "bus": "ping-pong latency of the Bus against raw zenoh; lockstep overhead",
     "perception": "scene-graph prototypes against ground truth with the VLM stub",
+    "world": "simulated sensors and house generation",
 }
 
 

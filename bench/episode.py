@@ -129,7 +129,6 @@ async def run_episode(
                 module.build(settings, args),
                 net.bus(),
                 settings,
-                participants=settings.clock.participants,
             )
         summaries: list[EpisodeSummary] = []
         listener = net.bus()

@@ -29,7 +29,7 @@ import functools
 import logging
 import time
 from collections import Counter
-from collections.abc import Awaitable, Callable, Sequence
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
 
 from common import codec, keys
@@ -78,7 +78,6 @@ class ServiceRuntime:
         bus: Bus,
         settings: Settings,
         *,
-        participants: Sequence[str] = (),
         resend_after_s: float = 0.5,
     ) -> None:
         self.service = service
@@ -86,7 +85,8 @@ class ServiceRuntime:
         self.settings = settings
         self.robot = settings.robot_id
         self.is_master = service.name == CLOCK_MASTER
-        self.participants = tuple(p for p in participants if p != service.name)
+        #: Who the master waits for at every tick (ClockParams.participants).
+        self.participants = tuple(p for p in settings.clock.participants if p != service.name)
         self.resend_after_s = resend_after_s
         self.counters: Counter[str] = Counter()
         self._inputs = {spec.key: _InputState(spec) for spec in service.inputs}
@@ -204,10 +204,14 @@ class ServiceRuntime:
     def _announced(self, producer: str, tick: int) -> dict[str, int] | None:
         return self._watermarks.get(producer, {}).get(tick)
 
+    def _gated(self, producer: str) -> bool:
+        """Inputs of services outside the lockstep set are taken as they come."""
+        return producer == CLOCK_MASTER or producer in self.settings.clock.participants
+
     def _inputs_ready(self, tick: int) -> bool:
         for state in self._inputs.values():
             wanted_tick = tick - state.spec.lag
-            if wanted_tick < 0:
+            if wanted_tick < 0 or not self._gated(state.spec.producer):
                 continue
             announced = self._announced(state.spec.producer, wanted_tick)
             if announced is None:
@@ -256,7 +260,7 @@ class ServiceRuntime:
         inbox: dict[str, list[Message]] = {}
         for key, state in self._inputs.items():
             wanted_tick = tick - state.spec.lag
-            if self.settings.clock.mode != "lockstep":
+            if self.settings.clock.mode != "lockstep" or not self._gated(state.spec.producer):
                 upto = state.max_seq
             elif wanted_tick < 0:
                 upto = state.consumed_seq

@@ -10,13 +10,16 @@ the :class:`common.msgs.EpisodeSummary` (outcome, sim time, distance, coverage).
 from __future__ import annotations
 
 import argparse
+import asyncio
 import hashlib
+import logging
 import struct
 import time
 from collections.abc import Sequence
 
 from common import keys
 from common.bus.service import Input, RequestHandler, TickContext
+from common.bus.zenoh_bus import open_bus
 from common.msgs import (
     CameraFrame,
     EpisodeOutcome,
@@ -31,7 +34,10 @@ from common.settings import Settings
 from common.world.house import House
 from common.world.load import load_house
 from services.sim_bridge.base import BaseGoal
+from services.sim_bridge.recording import is_sensor_key, replay
 from services.sim_bridge.simulator import Simulator, goal_from_msg
+
+log = logging.getLogger(__name__)
 
 _FINAL_STATUSES: dict[str, EpisodeOutcome] = {
     "accepted": "accepted",
@@ -161,7 +167,44 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="two_room",
         help="two_room, generated (seeded by COEXPLORE_SEED) or a ProcTHOR house JSON",
     )
+    parser.add_argument(
+        "--replay",
+        metavar="FILE",
+        default=None,
+        help="instead of simulating, play the sensor messages and clock ticks of a "
+        "recording (coexplore record) open loop",
+    )
+    parser.add_argument(
+        "--rate", type=float, default=1.0, help="replay speed factor (<= 0: as fast as possible)"
+    )
 
 
 def build(settings: Settings, args: argparse.Namespace) -> SimBridgeService:
     return SimBridgeService(settings, load_house(args.house, settings.seed))
+
+
+def serves(args: argparse.Namespace) -> bool:
+    """Replay runs as a plain publisher (:func:`serve`), not as the lockstep master."""
+    return args.replay is not None
+
+
+def is_replayed(key: str) -> bool:
+    """What a replay publishes: the sensors and the clock (so that lockstep consumers run
+    on the recorded ticks); never what other services published."""
+    return is_sensor_key(key) or key.endswith("/sim/clock")
+
+
+async def serve(settings: Settings, args: argparse.Namespace, stop: asyncio.Event) -> int:
+    """Play ``args.replay`` on the bus (open loop) until it ends or ``stop`` is set."""
+    bus = await open_bus(settings.bus)
+    try:
+        player = asyncio.create_task(replay(args.replay, bus, args.rate, select=is_replayed))
+        stopper = asyncio.create_task(stop.wait())
+        done, _ = await asyncio.wait({player, stopper}, return_when=asyncio.FIRST_COMPLETED)
+        for task in (player, stopper):
+            task.cancel()
+        if player in done and not player.cancelled():
+            log.info("replayed %d messages from %s", player.result(), args.replay)
+        return 0
+    finally:
+        await bus.close()

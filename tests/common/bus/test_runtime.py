@@ -24,7 +24,9 @@ toy = importlib.util.module_from_spec(_spec)
 sys.modules["toy_services"] = toy
 _spec.loader.exec_module(toy)
 
-SETTINGS = Settings(clock=ClockParams(watermark_timeout_s=20.0))
+SETTINGS = Settings(
+    clock=ClockParams(watermark_timeout_s=20.0, participants=("mapping", "controller"))
+)
 ROBOT = SETTINGS.robot_id
 
 
@@ -41,7 +43,7 @@ async def _episode(buses: list[Any], ticks: int = 30, delay_s: float = 0.0) -> l
 
         doubler.on_tick = slow  # type: ignore[method-assign]
     runtimes = [
-        ServiceRuntime(master, buses[0], SETTINGS, participants=("mapping", "controller")),
+        ServiceRuntime(master, buses[0], SETTINGS),
         ServiceRuntime(doubler, buses[1], SETTINGS),
         ServiceRuntime(controller, buses[2], SETTINGS),
     ]
@@ -125,14 +127,12 @@ async def test_lost_messages_are_resent_and_the_run_is_unchanged() -> None:
     lossy_master = _LossyBus(net, {keys.pose(ROBOT)})
     lossy_doubler = _LossyBus(net, {keys.watermark(ROBOT, "mapping")})
     lossy_controller = _LossyBus(net, {keys.nav_goal(ROBOT)})
-    fast = Settings(clock=ClockParams(watermark_timeout_s=20.0))
+    fast = SETTINGS
     master = toy.ToyMaster(ROBOT, 12)
     doubler = toy.ToyDoubler(ROBOT)
     controller = toy.ToyController(ROBOT)
     runtimes = [
-        ServiceRuntime(
-            master, lossy_master, fast, participants=("mapping", "controller"), resend_after_s=0.05
-        ),
+        ServiceRuntime(master, lossy_master, fast, resend_after_s=0.05),
         ServiceRuntime(doubler, lossy_doubler, fast, resend_after_s=0.05),
         ServiceRuntime(controller, lossy_controller, fast, resend_after_s=0.05),
     ]

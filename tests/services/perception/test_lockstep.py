@@ -82,7 +82,7 @@ async def _episode(latency_mean_s: float) -> SceneGraph:
     perception = PerceptionService(SETTINGS, ["fridge"], client)
     net = InMemoryNetwork()
     runtimes = [
-        ServiceRuntime(ScriptedCamera(40), net.bus(), SETTINGS, participants=("perception",)),
+        ServiceRuntime(ScriptedCamera(40), net.bus(), SETTINGS),
         ServiceRuntime(perception, net.bus(), SETTINGS),
     ]
     try:
