@@ -2,10 +2,9 @@
 radius from any occupied cell, minus forbidden regions (paper §IV-C: objects to avoid are
 obstacles for the path).
 
-Inflation stamps a digital disk (cells whose centre lies within ``radius_m`` of an
-occupied cell's centre) around every occupied cell: occupied cells are sparse in a house
-(walls), so scattering the disk offsets from them is cheaper than a dense morphological
-dilation.
+Inflation dilates the occupied cells by a digital disk (cells whose centre lies within
+``radius_m`` of an occupied cell's centre), as a union of rectangles, each two 1-D
+dilations by shifted ORs.
 """
 
 from __future__ import annotations
@@ -32,8 +31,49 @@ def disk_offsets(radius_cells: float) -> tuple[npt.NDArray[np.intp], npt.NDArray
     return dy[inside].astype(np.intp), dx[inside].astype(np.intp)
 
 
+def _dilate_1d(mask: BoolArray, half: int, axis: int) -> BoolArray:
+    """OR over the window [i - half, i + half] along ``axis`` (cells beyond are False),
+    by doubling: O(log half) shifted ORs."""
+    if half <= 0:
+        return mask.copy()
+    work = np.moveaxis(mask, axis, 0)
+    n = work.shape[0]
+    length = 2 * half + 1
+    pad = np.zeros((n + length - 1, *work.shape[1:]), dtype=bool)
+    pad[half : half + n] = work  # pad[j] holds work[j - half]
+    done = 1  # pad[j] is the OR over [j, j + done)
+    while done < length:
+        step = min(done, length - done)
+        pad[:-step] |= pad[step:]
+        done += step
+    return np.moveaxis(pad[:n], 0, axis)
+
+
 def inflate(mask: BoolArray, radius_cells: float) -> BoolArray:
-    """``mask`` dilated by a disk of ``radius_cells`` (cells beyond the array ignored)."""
+    """``mask`` dilated by a disk of ``radius_cells`` (cells beyond the array ignored).
+
+    The digital disk is the union of rectangles (half-height dy, half-width
+    floor(sqrt(r^2 - dy^2))), and a rectangle dilation is two 1-D dilations, each a few
+    shifted ORs: far cheaper than a dense 2-D dilation."""
+    if radius_cells < 1.0 or not mask.any():
+        return mask.copy()
+    r = math.floor(radius_cells)
+    widths = [
+        math.floor(math.sqrt(radius_cells * radius_cells - dy * dy) + 1e-9) for dy in range(r + 1)
+    ]
+    out = np.zeros_like(mask)
+    column = mask
+    for dy in range(r + 1):
+        if dy:
+            column = _dilate_1d(mask, dy, axis=0)
+        if dy < r and widths[dy] == widths[dy + 1]:
+            continue  # the taller rectangle of the same width covers this one
+        out |= _dilate_1d(column, widths[dy], axis=1)
+    return out
+
+
+def inflate_reference(mask: BoolArray, radius_cells: float) -> BoolArray:
+    """The same dilation by stamping the disk around every cell (the plain way)."""
     if radius_cells < 1.0 or not mask.any():
         return mask.copy()
     pad = math.floor(radius_cells)
