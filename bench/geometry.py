@@ -182,11 +182,14 @@ def greedy(row: FloatArray, pairwise: FloatArray, values: FloatArray) -> list[in
 
 
 def errors(approx: FloatArray, exact: FloatArray) -> dict[str, float]:
+    """Absolute errors over the reachable pairs; relative ones over those >= 1 m apart
+    (on shorter ones the block size dominates any ratio)."""
     ok = np.isfinite(exact) & (exact > 0)
     if not np.any(ok):
         return {}
     diff = approx[ok] - exact[ok]
-    rel = diff / exact[ok]
+    far = exact[ok] >= 1.0
+    rel = diff[far] / exact[ok][far] if np.any(far) else np.zeros(1)
     return {
         "abs_mean_m": float(np.mean(np.abs(diff))),
         "abs_max_m": float(np.max(np.abs(diff))),
@@ -378,7 +381,7 @@ def report(results: dict[str, Any]) -> str:
             )
         )
         lines.append(
-            "  pairwise error      rel mean {:+.3f}, p95 {:.3f}, max {:.3f};"
+            "  pairwise error      rel mean {:+.3f}, p95 {:.3f}, max {:.3f} (pairs >= 1 m);"
             " plain labelling rel mean {:+.3f}, max {:.3f}".format(
                 _median(items, "distances", "pairwise_error", "rel_mean"),
                 _median(items, "distances", "pairwise_error", "rel_p95"),
