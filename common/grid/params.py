@@ -50,8 +50,6 @@ class GridParams(BaseModel):
     #: the least spacing [m] between the corner seeds (see common/grid/geodesic.py).
     pairwise_seed_spacing_m: float = 0.8
     pairwise_corner_spacing_m: float = 0.3
-    #: Paths are simplified so no point lies farther than this [m] from the fine path.
-    path_simplify_m: float = 0.05
     #: The mapping service publishes a full snapshot every this many seconds [s].
     snapshot_period_s: float = 2.0
     #: ... and recomputes the frontiers at most every this many seconds [s] (the planner
