@@ -5,9 +5,10 @@ A service package's ``node`` module provides ``add_arguments(parser)`` and eithe
 ``build(settings, args) -> Service`` (a lockstep participant, run by
 :class:`common.bus.runtime.ServiceRuntime` over zenoh) or
 ``async serve(settings, args, stop: asyncio.Event) -> int`` (a server such as the VLM stub
-or the zenoh router). A module with both decides per run with ``serves(args) -> bool``
-(sim_bridge replaying a recording). SIGINT and SIGTERM stop the service cleanly: the
-runtime finishes, every zenoh entity and the session are closed, the process exits.
+or the zenoh router); a module with both decides per run with ``serves(args) -> bool``
+(sim_bridge serves only when replaying a recording). SIGINT and SIGTERM stop the service
+cleanly: the runtime finishes, every zenoh entity and the session are closed, the process
+exits.
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ async def run_module(module: ModuleType, settings: Settings, args: argparse.Name
     on_stop: list[object] = []
     _install_signal_handlers(stop, on_stop)
     serves = getattr(module, "serves", None)
-    if hasattr(module, "serve") and (not hasattr(module, "build") or (serves and serves(args))):
+    if hasattr(module, "serve") and (serves is None or serves(args)):
         code: int = await module.serve(settings, args, stop)
         return code
     service = module.build(settings, args)
