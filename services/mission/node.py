@@ -6,7 +6,7 @@ loads another mission at run time.
 
 Each tick the monitor (:mod:`services.mission.monitor`) steps once with the latest pose
 and the latest scene graph; ``mission/state`` goes out every tick, ``mission/dfa`` on the
-first tick and after every change of mission.
+first tick, after every change of mission and every 2 s (for late joiners).
 
 **Persistence.** With ``settings.mission.state_dir`` set, the mission and the monitor
 state are written to ``<state_dir>/mission_<robot>.json`` (atomically) after every tick
@@ -49,6 +49,8 @@ log = logging.getLogger("coexplore.mission")
 
 DEFAULT_MISSION = Path(__file__).resolve().parents[2] / "missions" / "find_fridge.yaml"
 _STATE_FORMAT = 1
+#: The automaton is re-sent this often [ticks] besides on every change of mission.
+DFA_REPEAT_TICKS = 20
 
 
 class MissionService:
@@ -185,7 +187,8 @@ class MissionService:
         ):
             log.info("mission infeasible: no frontier left and no way to finish it")
         model = self.monitor.model
-        if self._publish_dfa:
+        # Again every DFA_REPEAT_TICKS, for services that join late or restart (real time).
+        if self._publish_dfa or ctx.tick % DFA_REPEAT_TICKS == 0:
             key = keys.mission_dfa(self.robot)
             atoms = effective_atoms(self.spec, self.settings.mission.tau_visit_s)
             ctx.publish(key, dfa_to_msg(model.dfa, ctx.header(key), self.spec.name, atoms))
