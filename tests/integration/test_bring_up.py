@@ -158,3 +158,9 @@ def test_help_documents_the_options() -> None:
     ).stdout
     for option in ("--clock", "--seed", "--mission", "--house", "--only"):
         assert option in out
+
+
+def test_realtime_mode_completes_the_mission() -> None:
+    run = coexplore_up("--clock", "realtime", "--rate", "3", "--seed", "1")
+    assert run.returncode == 0, run.stdout[-4000:]
+    assert "clock realtime" in run.stdout and "outcome     ACCEPTED" in run.stdout
