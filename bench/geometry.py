@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
 import sys
 import time
@@ -87,15 +88,17 @@ def make_case(n: int, seed: int, k: int = 60) -> Case:
     return Case(n, seed, house, cells, info, robot, wps, values)
 
 
-def timed(fn: Callable[[], T], repeat: int) -> tuple[T, float]:
-    """The result and the best wall time [ms] over ``repeat`` runs (the machine is
-    shared: the minimum is the least disturbed run)."""
+def timed(
+    fn: Callable[[], T], repeat: int, clock: Callable[[], float] = time.perf_counter
+) -> tuple[T, float]:
+    """The result and the best time [ms] over ``repeat`` runs (wall clock by default;
+    the machine is shared: the minimum is the least disturbed run)."""
     times = []
     result: T | None = None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         result = fn()
-        times.append((time.perf_counter() - t0) * 1e3)
+        times.append((clock() - t0) * 1e3)
     assert result is not None
     return result, min(times)
 
@@ -260,10 +263,12 @@ def bench_frontiers(case: Case, repeat: int) -> dict[str, Any]:
 
 def bench_distances(case: Case, repeat: int, exact: FloatArray | None = None) -> dict[str, Any]:
     (row, pw), ours = timed(lambda: our_step(case), repeat)
+    _, cpu = timed(lambda: our_step(case), repeat, time.process_time)
     ours_kib = peak_kib(lambda: our_step(case))
     out: dict[str, Any] = {
         "waypoints": int(case.waypoints.shape[0]),
         "ms": ours,
+        "cpu_ms": cpu,
         "peak_kib": ours_kib,
     }
     if exact is None:
@@ -368,6 +373,7 @@ def report(results: dict[str, Any]) -> str:
             f"  distance step (60)  {_median(items, 'distances', 'ms'):8.1f} ms"
             f"      exact Dijkstra {_median(items, 'distances', 'exact_ms'):7.0f} ms"
             f"   x{_median(items, 'distances', 'speedup'):.0f}"
+            f"   (CPU {_median(items, 'distances', 'cpu_ms'):.1f} ms)"
         )
         lines.append(
             f"  peak memory         {_median(items, 'distances', 'peak_kib') / 1024:8.1f} MiB"
@@ -414,6 +420,7 @@ def report(results: dict[str, Any]) -> str:
     d800 = _median(results["sizes"]["800"], "distances", "ms")
     scans = min(_median(v, "scans", "scans_per_s") for v in results["sizes"].values())
     lines.append("")
+    lines.append(f"load average at the end: {os.getloadavg()[0]:.2f} (2 cores, shared)")
     lines.append(
         f"targets: distance step 500x500 {d500:.1f} ms (<= 25) {'ok' if d500 <= 25 else 'MISSED'}; "
         f"800x800 {d800:.1f} ms (<= 60) {'ok' if d800 <= 60 else 'MISSED'}; "
