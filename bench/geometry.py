@@ -9,8 +9,8 @@ Figures, each with its reference:
 * the planning-side distance step: navigable space, coarse graph, the robot row and the
   pairwise matrix for 60 waypoints (ms), against exact per-source scipy Dijkstra on the
   full-resolution grid, with the ratio, the distance errors, whether the greedy order of
-  eq. 10 is unchanged, and the plain one-pass labelling of the waypoints alone (no
-  lattice, no corner seeds) for its error;
+  eq. 10 is unchanged, and the plain one-pass labelling of the waypoints alone on the
+  0.1 m grid (no lattice, no corner seeds) for its error;
 * peak memory (tracemalloc) of both; at 500x500 and 800x800 cells; and how the cost grows
   with the grid size and the number of waypoints.
 
@@ -278,7 +278,7 @@ def bench_distances(case: Case, repeat: int, exact: FloatArray | None = None) ->
     ref_ms = (time.perf_counter() - t0) * 1e3
     ref_kib = peak_kib(lambda: exact_step(case))
     gmap = GeometricMap(case.cells, case.info, PARAMS)
-    coarse = gmap.pairwise_coarse
+    coarse = gmap.coarse  # the plain one-pass labelling of the waypoints on the 0.1 m grid
     plain = voronoi_pairwise(
         coarse.graph, coarse.nodes_for(case.waypoints, 1.0), seed_spacing_m=0.0, corners=False
     )
