@@ -52,7 +52,8 @@ coarse graph cut through (a distance shorter than the fine one; never an unreach
 pair made reachable, components come from the fine grid). Neighbouring blocks are joined
 only through adjacent navigable cells, so a 2 x 2 block can be cut through only along its
 diagonal; coarser blocks whose parts are not connected inside them are left out of the
-graph (and the pairs this disconnects are computed exactly on the finer graph).
+graph (the pairs this disconnects are computed exactly on the finer graph; a pair whose
+route it closes gets a detour, the main cause of the pairs outside the upper bound).
 ``bench/geometry.py`` reports the share of pairs within the bounds (> 99.7 %).
 """
 
