@@ -51,9 +51,9 @@ separates two parts of one component, a block holding cells of both sides would 
 coarse graph cut through (a distance shorter than the fine one; never an unreachable
 pair made reachable, components come from the fine grid). Neighbouring blocks are joined
 only through adjacent navigable cells, so a 2 x 2 block can be cut through only along its
-diagonal; coarser blocks whose parts are not connected inside them are left out of the
-graph (the pairs this disconnects are computed exactly on the finer graph; a pair whose
-route it closes gets a detour, the main cause of the pairs outside the upper bound).
+diagonal; a coarser block whose parts are not connected inside it stands for its
+largest part only (the pairs this disconnects are computed exactly on the finer graph; a
+pair whose route ran through a left-out part gets a detour).
 ``bench/geometry.py`` reports the share of pairs within the bounds (> 99.7 %).
 """
 
@@ -315,6 +315,10 @@ class CoarseGraph:
     fine_label: LabelArray
     fine_info: GridInfo
     factor: int
+    #: Blocks of ``member_factor`` fine cells that the node of their group stands for
+    #: (None: all); a point in another block is located on a neighbouring group.
+    member: BoolArray | None = None
+    member_factor: int = 1
     _sssp: dict[int, tuple[FloatArray, npt.NDArray[np.int32]]] = field(
         default_factory=dict, repr=False, compare=False
     )
@@ -363,10 +367,17 @@ class CoarseGraph:
         f = self.factor
         node_of = self.graph.node_of
         nodes[ok] = node_of[cell_r[ok] // f, cell_c[ok] // f]
+        outside = np.zeros(n, dtype=bool)
+        if self.member is not None:
+            mf = self.member_factor
+            outside[ok] = ~self.member[cell_r[ok] // mf, cell_c[ok] // mf]
+            nodes[outside] = -1
         for k in np.flatnonzero(ok & (nodes < 0)):  # the block is not a node: a neighbour
             br, bc = cell_r[k] // f, cell_c[k] // f
             r0, c0 = max(0, br - 1), max(0, bc - 1)
-            win = node_of[r0 : br + 2, c0 : bc + 2]
+            win = node_of[r0 : br + 2, c0 : bc + 2].copy()
+            if outside[k]:
+                win[br - r0, bc - c0] = -1  # its own group stands for another part
             wr, wc = np.nonzero(win >= 0)
             if wr.size:
                 d2 = ((wr + r0 + 0.5) * f - cell_r[k] - 0.5) ** 2 + (
@@ -405,10 +416,13 @@ def coarse_graph(
 
 
 def coarser_graph(parent: CoarseGraph) -> CoarseGraph:
-    """The graph of 2 x 2 groups of ``parent``'s blocks, built from ``parent`` alone. A
-    group is a node when its blocks are connected inside it by ``parent``'s edges (a
-    sliver splitting it would otherwise be cut through: split groups are left out);
-    neighbouring groups are joined when an edge of ``parent`` crosses between them."""
+    """The graph of 2 x 2 groups of ``parent``'s blocks, built from ``parent`` alone.
+
+    Every group holding a block is a node. When a sliver splits a group (its blocks are
+    not all connected inside it by ``parent``'s edges), the node stands for its largest
+    connected part only: joining all parts would let paths cut through the sliver.
+    Neighbouring groups are joined when an edge of ``parent`` crosses between blocks of
+    their parts; points in a left-out block are located on a neighbouring group."""
     g = parent.graph
     rows1, cols1 = g.label.shape
     cr, cc = -(-rows1 // 2), -(-cols1 // 2)
@@ -418,15 +432,33 @@ def coarser_graph(parent: CoarseGraph) -> CoarseGraph:
     south = np.zeros((2 * cr, 2 * cc), dtype=bool)  # edge (r, c)-(r+1, c)
     east[g.rc[:, 0], g.rc[:, 1]] = g.forward[:, 0] >= 0
     south[g.rc[:, 0], g.rc[:, 1]] = g.forward[:, 2] >= 0
-    a, b = node[0::2, 0::2], node[0::2, 1::2]
-    c, d = node[1::2, 0::2], node[1::2, 1::2]
-    present = a.astype(np.int8) + b + c + d
-    inner = east[0::2, 0::2].astype(np.int8) + east[1::2, 0::2] + south[0::2, 0::2]
-    inner += south[0::2, 1::2]
-    # A 2 x 2 block graph (a 4-cycle) with p nodes is connected iff it has >= p-1 edges.
-    whole = (present > 0) & (inner >= present - 1)
-    h_edge = (east[0::2, 1::2] | east[1::2, 1::2])[:, : cc - 1]
-    v_edge = (south[1::2, 0::2] | south[1::2, 1::2])[: cr - 1, :]
+    # The blocks of a group: a b / c d; its inner edges; the part of each block.
+    present = [node[0::2, 0::2], node[0::2, 1::2], node[1::2, 0::2], node[1::2, 1::2]]
+    inner = (
+        (0, 1, east[0::2, 0::2]),
+        (2, 3, east[1::2, 0::2]),
+        (0, 2, south[0::2, 0::2]),
+        (1, 3, south[0::2, 1::2]),
+    )
+    part = [np.full((cr, cc), k, dtype=np.int8) for k in range(4)]
+    for _ in range(3):  # propagate the smallest index along the inner edges (a 4-cycle)
+        for x, y, edge in inner:
+            low = np.minimum(part[x], part[y])
+            part[x] = np.where(edge, low, part[x])
+            part[y] = np.where(edge, low, part[y])
+    sizes = np.zeros((4, cr, cc), dtype=np.int8)
+    for k in range(4):
+        for blk in range(4):
+            sizes[k] += present[blk] & (part[blk] == k)
+    best = np.argmax(sizes, axis=0)
+    keep = [present[blk] & (part[blk] == best) for blk in range(4)]
+    a, b, c, d = keep
+    h_edge = ((east[0::2, 1::2] & b)[:, :-1] & a[:, 1:]) | (
+        (east[1::2, 1::2] & d)[:, :-1] & c[:, 1:]
+    )
+    v_edge = ((south[1::2, 0::2] & c)[:-1] & a[1:]) | ((south[1::2, 1::2] & d)[:-1] & b[1:])
+    member = np.zeros((2 * cr, 2 * cc), dtype=bool)
+    member[0::2, 0::2], member[0::2, 1::2], member[1::2, 0::2], member[1::2, 1::2] = keep
     cinfo = GridInfo(
         resolution_m=g.info.resolution_m * 2,
         origin_x_m=g.info.origin_x_m,
@@ -434,12 +466,15 @@ def coarser_graph(parent: CoarseGraph) -> CoarseGraph:
         rows=cr,
         cols=cc,
     )
-    graph = grid_graph(whole.astype(np.int32), cinfo, h_edge, v_edge)
+    whole = (present[0] | present[1] | present[2] | present[3]).astype(np.int32)
+    graph = grid_graph(whole, cinfo, h_edge, v_edge)
     return CoarseGraph(
         graph=graph,
         fine_label=parent.fine_label,
         fine_info=parent.fine_info,
         factor=parent.factor * 2,
+        member=member[:rows1, :cols1],
+        member_factor=parent.factor,
     )
 
 
