@@ -440,18 +440,27 @@ def coarser_graph(parent: CoarseGraph) -> CoarseGraph:
         (0, 2, south[0::2, 0::2]),
         (1, 3, south[0::2, 1::2]),
     )
-    part = [np.full((cr, cc), k, dtype=np.int8) for k in range(4)]
-    for _ in range(3):  # propagate the smallest index along the inner edges (a 4-cycle)
-        for x, y, edge in inner:
-            low = np.minimum(part[x], part[y])
-            part[x] = np.where(edge, low, part[x])
-            part[y] = np.where(edge, low, part[y])
-    sizes = np.zeros((4, cr, cc), dtype=np.int8)
-    for k in range(4):
+    count = present[0].astype(np.int8) + present[1] + present[2] + present[3]
+    edges = inner[0][2].astype(np.int8) + inner[1][2] + inner[2][2] + inner[3][2]
+    # A 2 x 2 block graph (a 4-cycle) with p blocks is connected iff it has >= p-1 edges.
+    split = np.nonzero((count > 0) & (edges < count - 1))
+    keep = [blk.copy() for blk in present]
+    if split[0].size:  # few: label the parts of these groups only
+        pres = [blk[split] for blk in present]
+        part = [np.full(split[0].size, k, dtype=np.int8) for k in range(4)]
+        for _ in range(3):  # propagate the smallest index along the inner edges
+            for x, y, edge in inner:
+                e = edge[split]
+                low = np.minimum(part[x], part[y])
+                part[x] = np.where(e, low, part[x])
+                part[y] = np.where(e, low, part[y])
+        sizes = np.zeros((4, split[0].size), dtype=np.int8)
+        for k in range(4):
+            for blk in range(4):
+                sizes[k] += pres[blk] & (part[blk] == k)
+        best = np.argmax(sizes, axis=0)
         for blk in range(4):
-            sizes[k] += present[blk] & (part[blk] == k)
-    best = np.argmax(sizes, axis=0)
-    keep = [present[blk] & (part[blk] == best) for blk in range(4)]
+            keep[blk][split] = pres[blk] & (part[blk] == best)
     a, b, c, d = keep
     h_edge = ((east[0::2, 1::2] & b)[:, :-1] & a[:, 1:]) | (
         (east[1::2, 1::2] & d)[:, :-1] & c[:, 1:]
