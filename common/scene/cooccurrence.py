@@ -20,7 +20,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from common.scene.labels import category_words
+from common.world.house import category_words
 
 _ROOM_KEYS: Mapping[str, str] = {
     "inKitchens": "kitchen",

@@ -23,15 +23,6 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable, Mapping
 
-_CAMEL = re.compile(r"[A-Z]+(?=[A-Z][a-z])|[A-Z]?[a-z]+|[A-Z]+|\d+")
-
-
-def category_words(object_type: str) -> str:
-    """A ProcTHOR objectType as canonical words: ``"TVStand" -> "tv stand"`` (the
-    convention of :mod:`common.world`)."""
-    return " ".join(part.lower() for part in _CAMEL.findall(object_type))
-
-
 #: The room types of the houses: ProcTHOR's Kitchen, LivingRoom, Bedroom, Bathroom, and
 #: the generated houses' hallway, dining room, office and laundry.
 ROOM_TYPES: tuple[str, ...] = (

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from common.scene.labels import LabelMatcher, category_words, match_room_type, normalize, singular
+from common.scene.labels import LabelMatcher, match_room_type, normalize, singular
+from common.world.house import category_words
 
 VOCAB = [
     "sofa",
