@@ -11,6 +11,7 @@ import asyncio
 import contextlib
 import threading
 from collections import deque
+from collections.abc import Callable
 from typing import Generic, TypeVar
 
 T = TypeVar("T")
@@ -100,3 +101,28 @@ class Inbox(Generic[T]):
 
     def __len__(self) -> int:
         return len(self._items)
+
+
+class InboxStream(Generic[T]):
+    """An :class:`Inbox` as an async iterator (a Subscription or a LivelinessWatch);
+    ``close`` closes the inbox, then runs ``on_close`` once (undeclare, unregister)."""
+
+    def __init__(self, inbox: Inbox[T], on_close: Callable[[], object] | None = None) -> None:
+        self.inbox = inbox
+        self.on_close = on_close
+
+    @property
+    def dropped(self) -> int:
+        return self.inbox.dropped
+
+    def __aiter__(self) -> InboxStream[T]:
+        return self
+
+    async def __anext__(self) -> T:
+        return await self.inbox.get()
+
+    async def close(self) -> None:
+        self.inbox.close()
+        on_close, self.on_close = self.on_close, None
+        if on_close is not None:
+            on_close()

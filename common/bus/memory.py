@@ -7,49 +7,11 @@ it is the transport of unit tests and of ``bench``'s in-process runner.
 from __future__ import annotations
 
 import asyncio
-from collections.abc import AsyncIterator, Callable
+from collections.abc import Callable
 
 from common.bus.base import BusError, LivelinessEvent, QueryHandler, Sample
-from common.bus.inbox import Inbox
+from common.bus.inbox import Inbox, InboxStream
 from common.bus.keyexpr import key_matches
-
-
-class _MemorySubscription:
-    def __init__(self, net: InMemoryNetwork, expr: str, inbox: Inbox[Sample]) -> None:
-        self._net = net
-        self.expr = expr
-        self.inbox = inbox
-
-    @property
-    def dropped(self) -> int:
-        return self.inbox.dropped
-
-    def __aiter__(self) -> AsyncIterator[Sample]:
-        return self
-
-    async def __anext__(self) -> Sample:
-        return await self.inbox.get()
-
-    async def close(self) -> None:
-        self.inbox.close()
-        self._net._subscriptions.discard(self)
-
-
-class _MemoryLivelinessWatch:
-    def __init__(self, net: InMemoryNetwork, expr: str, inbox: Inbox[LivelinessEvent]) -> None:
-        self._net = net
-        self.expr = expr
-        self.inbox = inbox
-
-    def __aiter__(self) -> AsyncIterator[LivelinessEvent]:
-        return self
-
-    async def __anext__(self) -> LivelinessEvent:
-        return await self.inbox.get()
-
-    async def close(self) -> None:
-        self.inbox.close()
-        self._net._watches.discard(self)
 
 
 class _Handle:
@@ -66,8 +28,9 @@ class InMemoryNetwork:
     """The shared medium: buses made by :meth:`bus` see each other's traffic."""
 
     def __init__(self) -> None:
-        self._subscriptions: set[_MemorySubscription] = set()
-        self._watches: set[_MemoryLivelinessWatch] = set()
+        #: Every open stream and the key expression it listens to.
+        self._subscriptions: dict[InboxStream[Sample], str] = {}
+        self._watches: dict[InboxStream[LivelinessEvent], str] = {}
         self._queryables: dict[str, QueryHandler] = {}
         self._tokens: dict[str, int] = {}
 
@@ -75,13 +38,13 @@ class InMemoryNetwork:
         return InMemoryBus(self)
 
     def _deliver(self, key: str, payload: bytes) -> None:
-        for sub in sorted(self._subscriptions, key=id):
-            if key_matches(sub.expr, key):
+        for sub, expr in list(self._subscriptions.items()):
+            if key_matches(expr, key):
                 sub.inbox.push(Sample(key, payload))
 
     def _liveliness(self, key: str, alive: bool) -> None:
-        for watch in list(self._watches):
-            if key_matches(watch.expr, key):
+        for watch, expr in list(self._watches.items()):
+            if key_matches(expr, key):
                 watch.inbox.push(LivelinessEvent(key, alive))
 
 
@@ -90,7 +53,7 @@ class InMemoryBus:
 
     def __init__(self, net: InMemoryNetwork) -> None:
         self._net = net
-        self._closeables: list[_MemorySubscription | _MemoryLivelinessWatch | _Handle] = []
+        self._closeables: list[InboxStream[Sample] | InboxStream[LivelinessEvent] | _Handle] = []
         self._closed = False
 
     def _check(self) -> None:
@@ -101,12 +64,14 @@ class InMemoryBus:
         self._check()
         self._net._deliver(key, bytes(payload))
 
-    def subscribe(self, key_expr: str, *, keep_last: int | None = None) -> _MemorySubscription:
+    def subscribe(self, key_expr: str, *, keep_last: int | None = None) -> InboxStream[Sample]:
         self._check()
-        sub = _MemorySubscription(
-            self._net, key_expr, Inbox(asyncio.get_running_loop(), keep_last=keep_last)
+        subs = self._net._subscriptions
+        sub: InboxStream[Sample] = InboxStream(
+            Inbox(asyncio.get_running_loop(), keep_last=keep_last)
         )
-        self._net._subscriptions.add(sub)
+        sub.on_close = lambda: subs.pop(sub, None)
+        subs[sub] = key_expr
         self._closeables.append(sub)
         return sub
 
@@ -151,13 +116,15 @@ class InMemoryBus:
         self._closeables.append(handle)
         return handle
 
-    async def watch_liveliness(self, key_expr: str) -> _MemoryLivelinessWatch:
+    async def watch_liveliness(self, key_expr: str) -> InboxStream[LivelinessEvent]:
         self._check()
-        watch = _MemoryLivelinessWatch(self._net, key_expr, Inbox(asyncio.get_running_loop()))
+        watches = self._net._watches
+        watch: InboxStream[LivelinessEvent] = InboxStream(Inbox(asyncio.get_running_loop()))
+        watch.on_close = lambda: watches.pop(watch, None)
         for key in sorted(self._net._tokens):
             if key_matches(key_expr, key):
                 watch.inbox.push(LivelinessEvent(key, True))
-        self._net._watches.add(watch)
+        watches[watch] = key_expr
         self._closeables.append(watch)
         return watch
 

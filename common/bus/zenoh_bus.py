@@ -15,13 +15,12 @@ import contextlib
 import json
 import logging
 import threading
-from collections.abc import AsyncIterator
 from typing import Any
 
 import zenoh
 
 from common.bus.base import BusError, LivelinessEvent, QueryHandler, Sample
-from common.bus.inbox import Inbox
+from common.bus.inbox import Inbox, InboxStream
 from common.settings import BusParams
 
 log = logging.getLogger(__name__)
@@ -40,46 +39,6 @@ def make_config(params: BusParams) -> zenoh.Config:
         # Fail fast when the router is not up rather than retrying for ever.
         conf.insert_json5("connect/timeout_ms", json.dumps(int(params.connect_timeout_s * 1000)))
     return conf
-
-
-class _ZenohSubscription:
-    def __init__(self, inbox: Inbox[Sample]) -> None:
-        self.inbox = inbox
-        self.entity: Any = None
-
-    @property
-    def dropped(self) -> int:
-        return self.inbox.dropped
-
-    def __aiter__(self) -> AsyncIterator[Sample]:
-        return self
-
-    async def __anext__(self) -> Sample:
-        return await self.inbox.get()
-
-    async def close(self) -> None:
-        self.inbox.close()
-        entity, self.entity = self.entity, None
-        if entity is not None:
-            entity.undeclare()
-
-
-class _ZenohLivelinessWatch:
-    def __init__(self, inbox: Inbox[LivelinessEvent]) -> None:
-        self.inbox = inbox
-        self.entity: Any = None
-
-    def __aiter__(self) -> AsyncIterator[LivelinessEvent]:
-        return self
-
-    async def __anext__(self) -> LivelinessEvent:
-        return await self.inbox.get()
-
-    async def close(self) -> None:
-        self.inbox.close()
-        entity, self.entity = self.entity, None
-        if entity is not None:
-            entity.undeclare()
 
 
 class _Entity:
@@ -134,15 +93,15 @@ class ZenohBus:
         self._check()
         self._publisher(key, large).put(payload)
 
-    def subscribe(self, key_expr: str, *, keep_last: int | None = None) -> _ZenohSubscription:
+    def subscribe(self, key_expr: str, *, keep_last: int | None = None) -> InboxStream[Sample]:
         self._check()
         inbox: Inbox[Sample] = Inbox(self._loop, keep_last=keep_last)
 
         def on_sample(sample: zenoh.Sample) -> None:
             inbox.push_threadsafe(Sample(str(sample.key_expr), sample.payload.to_bytes()))
 
-        sub = _ZenohSubscription(inbox)
-        sub.entity = self._session.declare_subscriber(key_expr, on_sample)
+        entity = self._session.declare_subscriber(key_expr, on_sample)
+        sub = InboxStream(inbox, on_close=entity.undeclare)
         self._closeables.append(sub)
         return sub
 
@@ -218,7 +177,7 @@ class ZenohBus:
         self._closeables.append(entity)
         return entity
 
-    async def watch_liveliness(self, key_expr: str) -> _ZenohLivelinessWatch:
+    async def watch_liveliness(self, key_expr: str) -> InboxStream[LivelinessEvent]:
         self._check()
         inbox: Inbox[LivelinessEvent] = Inbox(self._loop)
 
@@ -226,10 +185,8 @@ class ZenohBus:
             alive = sample.kind == zenoh.SampleKind.PUT
             inbox.push_threadsafe(LivelinessEvent(str(sample.key_expr), alive))
 
-        watch = _ZenohLivelinessWatch(inbox)
-        watch.entity = self._session.liveliness().declare_subscriber(
-            key_expr, on_sample, history=True
-        )
+        entity = self._session.liveliness().declare_subscriber(key_expr, on_sample, history=True)
+        watch = InboxStream(inbox, on_close=entity.undeclare)
         self._closeables.append(watch)
         return watch
 
