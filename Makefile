@@ -12,6 +12,7 @@ demo: setup
 test: setup
 	.venv/bin/python -m pytest -q
 	.venv/bin/ruff check .
+	.venv/bin/mypy common services bench
 
 lint: setup
 	.venv/bin/ruff check .
