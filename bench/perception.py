@@ -315,6 +315,75 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
     return results
 
 
+async def _episode(args: argparse.Namespace) -> dict[str, Any]:
+    """Score the scene graph of a whole mission run across processes (over zenoh)."""
+    import socket
+    import subprocess
+
+    from common import codec
+    from common.bus.zenoh_bus import open_bus
+    from common.settings import BusParams
+    from common.world.load import load_house
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = int(probe.getsockname()[1])
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable,
+        "-m",
+        "services.launcher.cli",
+        "up",
+        "--house",
+        "generated",
+        "--seed",
+        str(args.seed),
+        "--port",
+        str(port),
+        "--vlm-port",
+        str(port + 1),
+        "--quiet",
+        stdout=subprocess.PIPE,
+    )
+    bus = None
+    for _ in range(100):
+        try:
+            bus = await open_bus(
+                BusParams(connect=(f"tcp/127.0.0.1:{port}",), connect_timeout_s=1.0)
+            )
+            break
+        except Exception:
+            await asyncio.sleep(0.2)  # the router is starting
+    if bus is None:
+        raise RuntimeError("could not reach the run's router")
+    sub = bus.subscribe(keys.scene_graph(Settings().robot_id))
+    latest: list[SceneGraph] = []
+
+    async def pump() -> None:
+        async for sample in sub:
+            latest[:] = [codec.decode(sample.payload, SceneGraph)]
+
+    task = asyncio.create_task(pump())
+    out, _ = await proc.communicate()
+    task.cancel()
+    await bus.close()
+    summary = [ln for ln in out.decode().splitlines() if ln.startswith("  ")]
+    print("\n".join(summary[:6]))
+    if not latest:
+        raise RuntimeError("no scene graph seen")
+    house = load_house("generated", args.seed)
+    quality = evaluate(
+        house, latest[-1], {o.instance_id for o in house.objects}, args.match_m, 0, 0
+    )
+    print(
+        f"episode over zenoh, house generated {args.seed}: {quality.prototypes} prototypes for "
+        f"{quality.instances} instances, P {quality.precision:.3f} "
+        f"(n>=2: {quality.precision_seen2:.3f}), R (all instances) {quality.recall_all:.3f}, "
+        f"categories {quality.category_recall:.3f}, error {quality.mean_error_m:.3f} m "
+        f"(median {quality.median_error_m:.3f})"
+    )
+    return {"episode": asdict(quality), "seed": args.seed, "summary": summary}
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="coexplore bench perception", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="one house, default model only")
@@ -326,10 +395,16 @@ def main(argv: list[str]) -> int:
     parser.add_argument(
         "--match-m", type=float, default=1.0, help="prototype-instance match radius"
     )
+    parser.add_argument(
+        "--episode",
+        action="store_true",
+        help="instead of the camera tour: run `coexplore up` (every service over zenoh) in "
+        "generated house --seed with the default mission and score its final scene graph",
+    )
     args = parser.parse_args(argv)
     if args.houses is None:
         args.houses = 1 if args.quick else 3
-    results = asyncio.run(_main(args))
+    results = asyncio.run(_episode(args) if args.episode else _main(args))
     if args.json:
         with open(args.json, "w") as handle:
             json.dump(results, handle, indent=2)
