@@ -11,6 +11,7 @@ placeholders then stand for themselves.
 from __future__ import annotations
 
 import argparse
+import asyncio
 import math
 import sys
 from collections import deque
@@ -224,6 +225,33 @@ def draw(spec: MissionSpec, dfa: Dfa, png: Path) -> None:
     plt.close(fig)
 
 
+async def _send(spec: MissionSpec, connect: str, robot: str) -> int:
+    """Ask the running mission service to switch to ``spec``; print its answer."""
+    from common import codec, keys
+    from common.bus.base import BusError
+    from common.bus.zenoh_bus import open_bus
+    from common.msgs import Ack, SetMissionRequest
+    from common.settings import BusParams
+
+    try:
+        bus = await open_bus(BusParams(connect=(connect,), connect_timeout_s=3.0))
+    except BusError as exc:
+        print(f"coexplore mission set: {exc}", file=sys.stderr)
+        return 3
+    try:
+        reply = await bus.request(
+            keys.mission_set(robot), codec.encode(SetMissionRequest(spec=spec)), timeout_s=5.0
+        )
+        ack = codec.decode(reply, Ack)
+    except (BusError, codec.DecodeError) as exc:
+        print(f"coexplore mission set: no answer from the mission service: {exc}", file=sys.stderr)
+        return 3
+    finally:
+        await bus.close()
+    print(("accepted: " if ack.ok else "refused: ") + ack.detail)
+    return 0 if ack.ok else 1
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="coexplore mission", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -233,6 +261,15 @@ def main(argv: list[str]) -> int:
         p.add_argument("file", help="mission file (YAML)")
         p.add_argument("--placeholders", default="", help="e.g. a=fridge,b=bed")
     show.add_argument("--png", required=True, type=Path, help="output image")
+    send = sub.add_parser(
+        "set", help="load a mission file into a running mission service (mission/set)"
+    )
+    send.add_argument("file", help="mission file (YAML)")
+    send.add_argument("--placeholders", default="", help="e.g. a=fridge,b=bed")
+    send.add_argument(
+        "--connect", default="tcp/127.0.0.1:7447", help="zenoh router of the running robot"
+    )
+    send.add_argument("--robot", default="robot1", help="robot id")
     args = parser.parse_args(argv)
     try:
         spec = _load(args.file, args.placeholders)
@@ -246,6 +283,8 @@ def main(argv: list[str]) -> int:
     if args.command == "check":
         print(report(spec, dfa))
         return 0
+    if args.command == "set":
+        return asyncio.run(_send(spec, args.connect, args.robot))
     draw(spec, dfa, args.png)
     print(f"wrote {args.png} ({dfa.n_states} states)")
     return 0
