@@ -98,7 +98,6 @@ class ServiceRuntime:
         self._last_outbox: list[tuple[str, bytes]] = []
         self._last_tick_msg: bytes | None = None
         self._handled_tick = -1
-        self._health_seq = 0
         self._tasks: list[asyncio.Task[None]] = []
         self._closeables: list[Closeable | Subscription] = []
         self._stop = asyncio.Event()
@@ -157,9 +156,9 @@ class ServiceRuntime:
     async def _pump_input(self, sub: Subscription, state: _InputState) -> None:
         async for sample in sub:
             msg = self._decode(sample, state.spec.types)
-            header = getattr(msg, "header", None) if msg is not None else None
             if msg is None:
                 continue
+            header = getattr(msg, "header", None)
             if not isinstance(header, Header):
                 self.counters["malformed"] += 1
                 continue
