@@ -152,6 +152,8 @@ class Launcher:
         self.health: dict[str, Health] = {}
         self.interrupted = False
         self.failed: list[str] = []
+        #: Set once the launcher itself stops the services: exits are then expected.
+        self._stopping = False
         self._event = asyncio.Event()
         self._bus: Bus | None = None
         self._tasks: list[asyncio.Task[None]] = []
@@ -241,8 +243,6 @@ class Launcher:
         if code != 0 and not self._stopping:
             self.failed.append(f"{name} exited with code {code}")
         self._event.set()
-
-    _stopping = False
 
     async def wait_healthy(self, name: str, settings: Settings) -> None:
         spec = self.children[name].spec if name in self.children else None
