@@ -17,3 +17,7 @@ class MissionParams(BaseModel):
     #: Directory [path] where the mission service persists its state after each change and
     #: resumes from on start; ``None``: no persistence. One file per robot id.
     state_dir: str | None = None
+    #: Consecutive plans [count] with nothing left to do (no frontier, no reachable
+    #: target) after which a running mission is declared infeasible: the objects it still
+    #: needs are mapped but cannot be reached (often a misdetection). At 2 Hz, 10 is 5 s.
+    stuck_plans: int = Field(default=10, ge=1)

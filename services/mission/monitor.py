@@ -266,6 +266,13 @@ class MissionMonitor:
         self.state = self.model.step(self.state, x_m, y_m, objs, dt_s, stamp_s)
         return self.state
 
+    def declare_infeasible(self) -> bool:
+        """Latch ``infeasible`` on a running mission (the planner has nothing left to do)."""
+        if self.state.status != "running":
+            return False
+        self.state = replace(self.state, status="infeasible")
+        return True
+
     def check_infeasible(self, mapped_categories: Iterable[str], frontiers_remain: bool) -> bool:
         """Latch ``infeasible`` on a running mission that can no longer be completed."""
         if self.state.status == "running" and self.model.infeasible(

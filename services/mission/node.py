@@ -70,6 +70,8 @@ class MissionService:
         )
         #: Whether frontiers worth exploring remain (None until the planner has said).
         self.frontiers_remain: bool | None = None
+        #: Consecutive plans with nothing to do (no frontier, no reachable target).
+        self.idle_plans = 0
         self.initial_spec = spec
         state_dir = settings.mission.state_dir
         self.state_path = Path(state_dir) / f"mission_{r}.json" if state_dir else None
@@ -180,12 +182,19 @@ class MissionService:
         plan = ctx.latest(keys.plan(self.robot))
         if isinstance(plan, Plan):
             self.frontiers_remain = not plan.exploration_done
+            idle = plan.exploration_done and not plan.waypoints
+            self.idle_plans = self.idle_plans + 1 if idle else 0
         if self.pose is not None:
             self.monitor.step(self.pose.x_m, self.pose.y_m, self.objects, ctx.dt_s, ctx.stamp_s)
         if self.frontiers_remain is not None and self.monitor.check_infeasible(
             (o.category for o in self.objects), self.frontiers_remain
         ):
             log.info("mission infeasible: no frontier left and no way to finish it")
+        if (
+            self.idle_plans >= self.settings.mission.stuck_plans
+            and self.monitor.declare_infeasible()
+        ):
+            log.info("mission infeasible: explored, and what it needs cannot be reached")
         model = self.monitor.model
         # Again every DFA_REPEAT_TICKS, for services that join late or restart (real time).
         if self._publish_dfa or ctx.tick % DFA_REPEAT_TICKS == 0:

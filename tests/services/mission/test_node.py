@@ -287,3 +287,18 @@ async def test_not_infeasible_when_every_needed_object_is_mapped() -> None:
     # The sofa is absent, which only helps G !s; fridge and bed are mapped.
     await svc.on_tick(_frontier_ctx(1, ("fridge", "bed"), frontiers=0))
     assert svc.monitor.state.status == "running"
+
+
+async def test_infeasible_when_the_planner_has_nothing_left_to_do() -> None:
+    svc = MissionService(settings(), AVOID)
+    stuck = svc.settings.mission.stuck_plans
+    # Everything is mapped (so feasible on paper) but no plan has anything to do: the
+    # objects cannot be reached. One plan with a waypoint resets the count.
+    for tick in range(1, stuck):
+        await svc.on_tick(_frontier_ctx(tick, ("fridge", "bed"), frontiers=0))
+    await svc.on_tick(_frontier_ctx(stuck, ("fridge", "bed"), frontiers=1))
+    for tick in range(stuck + 1, 2 * stuck):
+        await svc.on_tick(_frontier_ctx(tick, ("fridge", "bed"), frontiers=0))
+    assert svc.monitor.state.status == "running"
+    await svc.on_tick(_frontier_ctx(2 * stuck, ("fridge", "bed"), frontiers=0))
+    assert svc.monitor.state.status == "infeasible"
