@@ -22,7 +22,7 @@ from services.planner.world_model import PlanningInputs
 FORBIDDEN_MARGIN_M = 0.25
 #: Stand this close to a target (fraction of r_visit), leaving room for the follower's
 #: goal tolerance and the estimate's noise.
-APPROACH_FRACTION = 0.6
+APPROACH_FRACTION = 0.8
 #: Dwell this much longer than τ [s]: the monitor needs τ of continuous presence.
 DWELL_MARGIN_S = 1.0
 #: A frontier waypoint closer than this [m] is where the robot already stands: going

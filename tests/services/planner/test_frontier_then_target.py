@@ -11,7 +11,7 @@ from common.ltlf.compiler import compile_ltlf
 from common.msgs import AtomSpec, GridInfo, ObjectNode, Pose2D
 from common.settings import Settings
 from services.planner.geometry import PlanningGeometry
-from services.planner.strategies.frontier_then_target import FrontierThenTarget
+from services.planner.strategies.frontier_then_target import APPROACH_FRACTION, FrontierThenTarget
 from services.planner.world_model import MissionView, PlanningInputs
 
 SETTINGS = Settings()
@@ -64,7 +64,10 @@ def test_goes_to_a_seen_target_and_dwells_longer_than_tau() -> None:
     decision, _ = decide(inputs(seen, "F fridge", {"fridge": "fridge"}))
     target = decision.next
     assert target is not None and target.kind == "mission"
-    assert np.hypot(target.x_m - 4.0, target.y_m - 1.0) <= 0.6 * SETTINGS.mission.r_visit_m
+    assert (
+        np.hypot(target.x_m - 4.0, target.y_m - 1.0)
+        <= APPROACH_FRACTION * SETTINGS.mission.r_visit_m
+    )
     assert target.dwell_s > 5.0
 
 
