@@ -1,0 +1,29 @@
+"""Whole episodes in one process (the services of compose.yaml over InMemoryBus): the
+mission ends with the verdict the ground truth calls for."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from bench.episode import run_in_process
+from common.world.load import load_house
+
+pytestmark = pytest.mark.slow
+
+
+def test_generated_house_with_a_fridge_is_accomplished() -> None:
+    assert any(o.category == "fridge" for o in load_house("generated", 4).objects)
+    result = run_in_process(seed=4, house="generated")
+    assert result.summary is not None and result.summary.outcome == "accepted"
+
+
+def test_mission_on_an_absent_object_ends_infeasible(tmp_path: Path) -> None:
+    mission = tmp_path / "bed.yaml"
+    mission.write_text("name: find bed\nformula: F bed\natoms:\n  bed: {object: bed}\n")
+    assert not any(o.category == "bed" for o in load_house("two_room").objects)
+    result = run_in_process(seed=0, mission=str(mission))
+    assert result.summary is not None
+    assert result.summary.outcome == "infeasible"
+    assert result.summary.coverage > 0.8
