@@ -164,3 +164,58 @@ def test_realtime_mode_completes_the_mission() -> None:
     run = coexplore_up("--clock", "realtime", "--rate", "3", "--seed", "1")
     assert run.returncode == 0, run.stdout[-4000:]
     assert "clock realtime" in run.stdout and "outcome     ACCEPTED" in run.stdout
+
+
+def test_garbage_on_the_bus_is_counted_and_the_run_goes_on() -> None:
+    import asyncio
+
+    from common import keys
+    from common.bus.zenoh_bus import open_bus
+    from common.settings import BusParams
+
+    port = free_port()
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "services.launcher.cli",
+            "up",
+            "--port",
+            str(port),
+            "--vlm-port",
+            str(free_port()),
+            "--seed",
+            "2",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        if line.startswith("planner"):
+            break
+
+    async def vandalise() -> None:
+        bus = await open_bus(BusParams(connect=(f"tcp/127.0.0.1:{port}",)))
+        try:
+            for _ in range(5):
+                for key in (keys.scan("robot1"), keys.pose("robot1"), keys.scene_graph("robot1")):
+                    await bus.publish(key, b"\x92\xa5bogus\x01")
+                    await bus.publish(key, b"")
+        finally:
+            await bus.close()
+
+    asyncio.run(vandalise())
+    rest = proc.communicate(timeout=240)[0]
+    assert proc.returncode == 0, rest[-3000:]
+    assert "outcome     ACCEPTED" in rest
+    assert re.search(r"^  mapping .*malformed [1-9]", rest, re.M), rest[-2000:]
+
+
+def test_a_dead_vlm_degrades_perception_not_the_run() -> None:
+    run = coexplore_up("--vlm-url", f"http://127.0.0.1:{free_port()}/v1")
+    assert run.returncode == 1, run.stdout[-3000:]
+    assert "outcome     INFEASIBLE" in run.stdout
+    assert re.search(r"^  perception\s+degraded", run.stdout, re.M), run.stdout[-2000:]
