@@ -144,6 +144,15 @@ def _die_with_parent() -> None:
         libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
+def _resolve(path: str) -> Path:
+    """A user's path, relative to where they are, else to the repository (``missions/``)."""
+    p = Path(path).expanduser()
+    if p.is_absolute():
+        return p
+    here = Path.cwd() / p
+    return here.resolve() if here.exists() else REPO_ROOT / p
+
+
 class Launcher:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
@@ -184,6 +193,21 @@ class Launcher:
             }
         )
         return env
+
+    def check_inputs(self) -> None:
+        """Reject a bad mission or house before anything starts (ValueError says where)."""
+        from common.ltlf.compiler import compile_ltlf
+        from common.ltlf.mission_file import load_mission, mission_formula, parse_placeholders
+
+        # The services run in the repository: hand them absolute paths.
+        self.args.mission = str(_resolve(self.args.mission))
+        if self.args.house not in ("two_room", "generated"):
+            self.args.house = str(_resolve(self.args.house))
+        spec = load_mission(self.args.mission, parse_placeholders(self.args.placeholders) or None)
+        compile_ltlf(mission_formula(spec), tuple(spec.atoms))
+        house = str(self.args.house)
+        if house not in ("two_room", "generated") and not Path(house).is_file():
+            raise ValueError(f"--house {house}: not two_room, generated or a house JSON file")
 
     def selected(self, specs: dict[str, ServiceSpec]) -> list[str]:
         names = list(specs)
@@ -348,11 +372,12 @@ class Launcher:
 
         with tempfile.TemporaryDirectory(prefix="coexplore-") as tmp:
             state_dir = self.args.state_dir or Path(tmp)
-            env = self.environment(state_dir)
             try:
+                self.check_inputs()
+                env = self.environment(state_dir)
                 specs = load_compose(self.args.compose, env)
                 names = self.selected(specs)
-            except ComposeError as exc:
+            except (ComposeError, ValueError) as exc:
                 print(f"coexplore up: {exc}", file=sys.stderr)
                 return 2
             settings = self.settings_for_checks(env)

@@ -219,3 +219,12 @@ def test_a_dead_vlm_degrades_perception_not_the_run() -> None:
     assert run.returncode == 1, run.stdout[-3000:]
     assert "outcome     INFEASIBLE" in run.stdout
     assert re.search(r"^  perception\s+degraded", run.stdout, re.M), run.stdout[-2000:]
+
+
+def test_a_bad_mission_is_rejected_before_anything_starts(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nformula: F(fridge & )\natoms:\n  fridge: {object: fridge}\n")
+    run = coexplore_up("--mission", str(bad), timeout_s=30)
+    assert run.returncode == 2
+    assert f"{bad}:2:" in run.stderr and "^" in run.stderr
+    assert "started" not in run.stdout
