@@ -169,8 +169,9 @@ def test_realtime_mode_completes_the_mission() -> None:
 def test_garbage_on_the_bus_is_counted_and_the_run_goes_on() -> None:
     import asyncio
 
-    from common import keys
+    from common import codec, keys
     from common.bus.zenoh_bus import open_bus
+    from common.msgs import Health
     from common.settings import BusParams
 
     port = free_port()
@@ -198,12 +199,22 @@ def test_garbage_on_the_bus_is_counted_and_the_run_goes_on() -> None:
             break
 
     async def vandalise() -> None:
+        # Until mapping's own health report counts the garbage: a fresh zenoh session
+        # learns where the subscribers are asynchronously, so early puts may go nowhere.
         bus = await open_bus(BusParams(connect=(f"tcp/127.0.0.1:{port}",)))
+        health = bus.subscribe(keys.health("robot1", "mapping"))
         try:
-            for _ in range(5):
-                for key in (keys.scan("robot1"), keys.pose("robot1"), keys.scene_graph("robot1")):
-                    await bus.publish(key, b"\x92\xa5bogus\x01")
-                    await bus.publish(key, b"")
+            async with asyncio.timeout(60):
+                while True:
+                    for key in (keys.scan("robot1"), keys.pose("robot1")):
+                        await bus.publish(key, b"\x92\xa5bogus\x01")
+                        await bus.publish(key, b"")
+                    try:
+                        sample = await asyncio.wait_for(health.__anext__(), 0.2)
+                    except TimeoutError:
+                        continue
+                    if codec.decode(sample.payload, Health).counters.get("malformed", 0):
+                        return
         finally:
             await bus.close()
 
