@@ -107,6 +107,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--port", type=int, default=7447, help="port of the local zenoh router (default 7447)"
     )
     parser.add_argument(
+        "--listen-all",
+        action="store_true",
+        help="the local router listens on every interface (tcp/0.0.0.0:PORT), so that "
+        "services on other machines can --connect to it; default: loopback only",
+    )
+    parser.add_argument(
         "--vlm-url",
         default="",
         help="OpenAI-compatible VLM server to use instead of the stub, e.g. http://gpu-box:8000/v1",
@@ -181,7 +187,8 @@ class Launcher:
                 "COEXPLORE_REALTIME_RATE": str(a.rate),
                 "COEXPLORE_MAX_SIM_TIME_S": str(a.max_sim_time),
                 "COEXPLORE_ROUTER": router,
-                "COEXPLORE_ROUTER_LISTEN": f"tcp/127.0.0.1:{a.port}",
+                "COEXPLORE_ROUTER_LISTEN": f"tcp/{'0.0.0.0' if a.listen_all else '127.0.0.1'}:"
+                f"{a.port}",
                 "COEXPLORE_VLM_URL": vlm_url,
                 "COEXPLORE_VLM_HOST": "127.0.0.1",
                 "COEXPLORE_VLM_PORT": str(a.vlm_port),

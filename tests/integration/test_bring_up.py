@@ -239,3 +239,44 @@ def test_a_bad_mission_is_rejected_before_anything_starts(tmp_path: Path) -> Non
     assert run.returncode == 2
     assert f"{bad}:2:" in run.stderr and "^" in run.stderr
     assert "started" not in run.stdout
+
+
+def test_split_across_two_launchers_gives_the_same_episode() -> None:
+    """`--only` on two "machines" (two launchers sharing one router), as in the README."""
+    port, vlm_port = free_port(), free_port()
+    robot = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "services.launcher.cli",
+            "up",
+            "--only",
+            "router,vlm_stub,sim_bridge,mapping,mission,planner",
+            "--port",
+            str(port),
+            "--vlm-port",
+            str(vlm_port),
+            "--quiet",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        gpu_box = coexplore_up(
+            "--only",
+            "perception",
+            "--connect",
+            f"tcp/127.0.0.1:{port}",
+            "--vlm-url",
+            f"http://127.0.0.1:{vlm_port}/v1",
+        )
+    finally:
+        robot_out = robot.communicate(timeout=120)[0]
+    assert robot.returncode == 0, robot_out[-3000:]
+    assert gpu_box.returncode == 0, gpu_box.stdout[-3000:]
+    assert digest(robot_out) == digest(gpu_box.stdout)
+    in_process = run_in_process(seed=0)
+    assert in_process.summary is not None
+    assert digest(robot_out) == in_process.summary.trajectory_sha256
