@@ -76,6 +76,7 @@ def episode_environment(
     vlm_port: int,
     state_dir: Path,
     max_sim_time_s: float,
+    strategy: str = "frontier_then_target",
 ) -> dict[str, str]:
     """The variables ``coexplore up`` would set for the same options."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("COEXPLORE_")}
@@ -85,6 +86,7 @@ def episode_environment(
             "COEXPLORE_CLOCK_MODE": "lockstep",
             "COEXPLORE_MAX_SIM_TIME_S": str(max_sim_time_s),
             "COEXPLORE_HOUSE": house,
+            "COEXPLORE_STRATEGY": strategy,
             "COEXPLORE_MISSION_FILE": mission,
             "COEXPLORE_PLACEHOLDERS": placeholders,
             "COEXPLORE_VLM_URL": f"http://127.0.0.1:{vlm_port}/v1",
@@ -104,12 +106,13 @@ async def run_episode(
     placeholders: str = "",
     compose: Path = DEFAULT_COMPOSE,
     max_sim_time_s: float = 600.0,
+    strategy: str = "frontier_then_target",
 ) -> EpisodeResult:
     """Run one lockstep episode in this event loop."""
     vlm_port = _free_port()
     with tempfile.TemporaryDirectory(prefix="coexplore-episode-") as tmp:
         env = episode_environment(
-            seed, house, mission, placeholders, vlm_port, Path(tmp), max_sim_time_s
+            seed, house, mission, placeholders, vlm_port, Path(tmp), max_sim_time_s, strategy
         )
         specs = load_compose(compose, env)
         net = InMemoryNetwork()

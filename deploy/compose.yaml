@@ -100,7 +100,7 @@ services:
 
   planner:
     <<: *service
-    command: ["python", "-m", "services.planner"]
+    command: ["python", "-m", "services.planner", "--strategy", "${COEXPLORE_STRATEGY:-frontier_then_target}"]
     depends_on:
       router:
         condition: service_healthy

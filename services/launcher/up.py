@@ -120,6 +120,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--vlm-port", type=int, default=8901, help="port of the VLM stub")
     parser.add_argument("--robot", default="robot1", help="robot id (key prefix)")
     parser.add_argument(
+        "--strategy",
+        choices=("frontier_then_target", "coexplore"),
+        default="frontier_then_target",
+        help="planner strategy: nearest frontier until a target is known (default), or the "
+        "paper's joint plan over exploration and mission waypoints (eqs. 5-10)",
+    )
+    parser.add_argument(
         "--compose",
         type=Path,
         default=DEFAULT_COMPOSE,
@@ -195,6 +202,7 @@ class Launcher:
                 "COEXPLORE_MISSION_FILE": str(a.mission),
                 "COEXPLORE_PLACEHOLDERS": a.placeholders,
                 "COEXPLORE_HOUSE": str(a.house),
+                "COEXPLORE_STRATEGY": a.strategy,
                 "COEXPLORE_STATE_DIR": str(state_dir),
                 "PYTHONUNBUFFERED": "1",
             }

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from common.grid.geometric_map import GeometricMap, distances_from, plan_path
+from common.grid.geometric_map import GeometricMap, distance_step, distances_from, plan_path
 from common.grid.inflation import rasterise_circles
 from common.msgs import GridInfo
 from common.settings import Settings
@@ -39,6 +39,12 @@ class PlanningGeometry:
 
     def robot_distances(self, targets_xy_m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return distances_from(self.gmap, self.robot_xy_m, targets_xy_m)
+
+    def distance_step(
+        self, points_xy_m: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        step = distance_step(self.gmap, self.robot_xy_m, points_xy_m)
+        return step.robot_row, step.pairwise
 
     def approach_point(self, x_m: float, y_m: float, within_m: float) -> tuple[float, float] | None:
         """The cell nearest to (x, y), within ``within_m``, that the robot can reach and

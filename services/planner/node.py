@@ -35,10 +35,14 @@ from common.msgs import (
 from common.settings import Settings
 from services.planner.geometry import PlanningGeometry
 from services.planner.strategies.base import Strategy, Waypoint
+from services.planner.strategies.coexplore import CoExplore
 from services.planner.strategies.frontier_then_target import FrontierThenTarget
 from services.planner.world_model import MissionView, PlanningInputs
 
-STRATEGIES: dict[str, type[FrontierThenTarget]] = {"frontier_then_target": FrontierThenTarget}
+STRATEGIES: dict[str, type[FrontierThenTarget] | type[CoExplore]] = {
+    "frontier_then_target": FrontierThenTarget,
+    "coexplore": CoExplore,
+}
 #: A new goal within this distance [m] of the current one is the same goal.
 SAME_GOAL_M = 0.3
 

@@ -27,3 +27,8 @@ def test_mission_on_an_absent_object_ends_infeasible(tmp_path: Path) -> None:
     assert result.summary is not None
     assert result.summary.outcome == "infeasible"
     assert result.summary.coverage > 0.8
+
+
+def test_the_papers_strategy_accomplishes_the_mission() -> None:
+    result = run_in_process(seed=4, house="generated", strategy="coexplore")
+    assert result.summary is not None and result.summary.outcome == "accepted"

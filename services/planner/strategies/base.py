@@ -53,6 +53,12 @@ class Geometry(Protocol):
         """A navigable point within ``within_m`` of (x, y), nearest to it; None if none."""
         ...
 
+    def distance_step(
+        self, points_xy_m: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """(d(p_k, w_j) for each point, d(w_i, w_j) for each pair) [m], inf: unreachable."""
+        ...
+
 
 class Strategy(Protocol):
     name: str
@@ -60,3 +66,21 @@ class Strategy(Protocol):
     def decide(
         self, inputs: PlanningInputs, geometry: Geometry, settings: Settings
     ) -> PlanDecision: ...
+
+
+#: How far [m] a frontier waypoint may move to a spot the planner's robot can stand on
+#: (mapping snaps with the bare robot radius; paths keep an extra clearance margin).
+FRONTIER_SNAP_M = 0.6
+
+
+def standing_spots(
+    frontiers_xy_m: npt.NDArray[np.float64], geometry: Geometry
+) -> list[tuple[float, float]]:
+    """Each frontier waypoint moved to the nearest spot the robot can reach and stand on;
+    frontiers with none nearby are left out (nothing to gain from them now)."""
+    spots = []
+    for x, y in frontiers_xy_m:
+        spot = geometry.approach_point(float(x), float(y), FRONTIER_SNAP_M)
+        if spot is not None:
+            spots.append(spot)
+    return spots

@@ -15,7 +15,13 @@ import numpy as np
 
 from common.ltlf.analysis import blocking_states, forbidden_atoms, outgoing_atoms, successor
 from common.settings import Settings
-from services.planner.strategies.base import Circle, Geometry, PlanDecision, Waypoint
+from services.planner.strategies.base import (
+    Circle,
+    Geometry,
+    PlanDecision,
+    Waypoint,
+    standing_spots,
+)
 from services.planner.world_model import PlanningInputs
 
 #: Extra clearance [m] kept from forbidden objects beyond r_visit.
@@ -83,9 +89,10 @@ class FrontierThenTarget:
                         )
                     )
         robot = inputs.robot_xy_m
-        for x, y in inputs.frontiers_xy_m:
+        spots = standing_spots(inputs.frontiers_xy_m, geometry)
+        for x, y in spots:
             if np.hypot(x - robot[0], y - robot[1]) < DORMANT_RADIUS_M:
-                self.reached.append((float(x), float(y)))
+                self.reached.append((x, y))
         frontiers = [
             Waypoint(
                 kind="frontier",
@@ -95,7 +102,7 @@ class FrontierThenTarget:
                 cost=0.0,
                 label="frontier",
             )
-            for x, y in inputs.frontiers_xy_m
+            for x, y in spots
             if not any(np.hypot(x - rx, y - ry) < DORMANT_RADIUS_M for rx, ry in self.reached)
         ]
         by_distance = self._by_distance(frontiers, geometry)
