@@ -22,6 +22,7 @@ from PIL import Image
 
 from common.scene.params import VlmParams
 from common.settings import Settings
+from services.perception.node import add_model_arguments
 from services.perception.vlm_client import VlmClient, VlmUnavailable
 
 PROBE_FRAME = Path(__file__).with_name("probe_frame.json")
@@ -59,16 +60,7 @@ def _parser() -> argparse.ArgumentParser:
     probe.add_argument("--image", help="PNG or JPEG to send (default: a simulator frame)")
     probe.add_argument("--model", help="model name (default: the server's first model)")
     probe.add_argument("--api-key", help="sent as a bearer token")
-    probe.add_argument(
-        "--box-mode",
-        choices=("pixels", "norm1000"),
-        help="box convention of the model (default from settings)",
-    )
-    probe.add_argument(
-        "--server",
-        choices=("openai", "vllm", "llamacpp", "ollama", "sglang"),
-        help="structured-output dialect (default from settings)",
-    )
+    add_model_arguments(probe)
     probe.add_argument("--category", default="fridge", help="category for the L_rel question")
     probe.add_argument("--timeout-s", type=float, default=120.0, help="per-request timeout")
     probe.add_argument("--raw", action="store_true", help="also print the raw answer text")

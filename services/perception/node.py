@@ -17,6 +17,7 @@ import logging
 import time
 from collections import Counter
 from collections.abc import Iterable, Sequence
+from typing import get_args
 
 from common import codec, keys
 from common.bus.service import Input, RequestHandler, TickContext
@@ -25,7 +26,7 @@ from common.msgs import CameraFrame, Header, PoseStamped, SceneGraph, SnapshotRe
 from common.scene.cooccurrence import find_annotations, load_room_prior
 from common.scene.keyframes import Viewpoint, is_keyframe
 from common.scene.labels import ROOM_TYPES
-from common.scene.params import VlmParams
+from common.scene.params import BoxMode, ServerKind, VlmParams
 from common.scene.scene_graph import SceneGraphBuilder
 from common.settings import Settings
 from services.perception.vlm_client import VlmClient
@@ -207,15 +208,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--placeholders", help="a family file's categories: a=fridge,b=bed")
     parser.add_argument("--vlm-url", help="OpenAI-compatible base URL, up to /v1")
     parser.add_argument("--vlm-model", help="model name to request")
+    add_model_arguments(parser)
+
+
+def add_model_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--box-mode`` and ``--server`` (also used by ``coexplore vlm probe``)."""
     parser.add_argument(
         "--box-mode",
-        choices=("pixels", "norm1000"),
-        help="box convention of the model (Qwen2.5-VL pixels, Qwen3-VL 0-1000)",
+        choices=get_args(BoxMode),
+        help="box convention of the model (Qwen2.5-VL pixels, Qwen3-VL 0-1000; "
+        "default from settings)",
     )
     parser.add_argument(
         "--server",
-        choices=("openai", "vllm", "llamacpp", "ollama", "sglang"),
-        help="structured-output dialect of the server",
+        choices=get_args(ServerKind),
+        help="structured-output dialect of the server (default from settings)",
     )
 
 

@@ -49,6 +49,40 @@ def coexplore_up(*extra: str, timeout_s: float = 240) -> subprocess.CompletedPro
     )
 
 
+def start_up(
+    *extra: str, port: int | None = None, vlm_port: int | None = None
+) -> subprocess.Popen[str]:
+    """`coexplore up` in the background, output (stdout and stderr) on a pipe."""
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "services.launcher.cli",
+            "up",
+            "--port",
+            str(port or free_port()),
+            "--vlm-port",
+            str(vlm_port or free_port()),
+            *extra,
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
+def wait_for_planner(proc: subprocess.Popen[str]) -> None:
+    """Read the output until the planner (the last service) has started."""
+    assert proc.stdout is not None
+    deadline = time.monotonic() + 120
+    for line in proc.stdout:
+        if line.startswith("planner"):
+            return
+        assert time.monotonic() < deadline, "services never came up"
+    raise AssertionError("coexplore up ended before the planner started")
+
+
 def digest(output: str) -> str:
     match = re.search(r"trajectory\s+([0-9a-f]{64})", output)
     assert match, output[-3000:]
@@ -87,32 +121,8 @@ def test_same_seed_same_trajectory_and_equal_to_in_process(
 
 def test_ctrl_c_leaves_no_process_and_no_shared_memory_file() -> None:
     before = shm_files()
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "services.launcher.cli",
-            "up",
-            "--port",
-            str(free_port()),
-            "--vlm-port",
-            str(free_port()),
-            "--max-sim-time",
-            "100000",
-        ],
-        cwd=REPO,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    assert proc.stdout is not None
-    children: set[int] = set()
-    deadline = time.monotonic() + 120
-    # Wait until the planner has started (the last service), then interrupt.
-    for line in proc.stdout:
-        if line.startswith("planner"):
-            break
-        assert time.monotonic() < deadline, "services never came up"
+    proc = start_up("--max-sim-time", "100000")
+    wait_for_planner(proc)
     children = descendants(proc.pid)
     assert len(children) >= 6
     proc.send_signal(signal.SIGINT)
@@ -175,28 +185,8 @@ def test_garbage_on_the_bus_is_counted_and_the_run_goes_on() -> None:
     from common.settings import BusParams
 
     port = free_port()
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "services.launcher.cli",
-            "up",
-            "--port",
-            str(port),
-            "--vlm-port",
-            str(free_port()),
-            "--seed",
-            "2",
-        ],
-        cwd=REPO,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    assert proc.stdout is not None
-    for line in proc.stdout:
-        if line.startswith("planner"):
-            break
+    proc = start_up("--seed", "2", port=port)
+    wait_for_planner(proc)
 
     async def vandalise() -> None:
         # Until mapping's own health report counts the garbage: a fresh zenoh session
@@ -244,24 +234,12 @@ def test_a_bad_mission_is_rejected_before_anything_starts(tmp_path: Path) -> Non
 def test_split_across_two_launchers_gives_the_same_episode() -> None:
     """`--only` on two "machines" (two launchers sharing one router), as in the README."""
     port, vlm_port = free_port(), free_port()
-    robot = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "services.launcher.cli",
-            "up",
-            "--only",
-            "router,vlm_stub,sim_bridge,mapping,mission,planner",
-            "--port",
-            str(port),
-            "--vlm-port",
-            str(vlm_port),
-            "--quiet",
-        ],
-        cwd=REPO,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
+    robot = start_up(
+        "--only",
+        "router,vlm_stub,sim_bridge,mapping,mission,planner",
+        "--quiet",
+        port=port,
+        vlm_port=vlm_port,
     )
     try:
         gpu_box = coexplore_up(
