@@ -19,6 +19,7 @@ import importlib
 import logging
 import signal
 import sys
+from collections.abc import Callable
 from types import ModuleType
 
 from common.bus.runtime import ServiceRuntime
@@ -39,14 +40,13 @@ def configure_logging(name: str) -> None:
     )
 
 
-def _install_signal_handlers(stop: asyncio.Event, on_stop: list[object]) -> None:
+def _install_signal_handlers(stop: asyncio.Event, on_stop: list[Callable[[], None]]) -> None:
     loop = asyncio.get_running_loop()
 
     def handle() -> None:
         stop.set()
         for callback in on_stop:
-            if callable(callback):
-                callback()
+            callback()
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(sig, handle)
@@ -54,7 +54,7 @@ def _install_signal_handlers(stop: asyncio.Event, on_stop: list[object]) -> None
 
 async def run_module(module: ModuleType, settings: Settings, args: argparse.Namespace) -> int:
     stop = asyncio.Event()
-    on_stop: list[object] = []
+    on_stop: list[Callable[[], None]] = []
     _install_signal_handlers(stop, on_stop)
     serves = getattr(module, "serves", None)
     if hasattr(module, "serve") and (serves is None or serves(args)):

@@ -19,6 +19,7 @@ import ctypes
 import os
 import signal
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -383,8 +384,6 @@ class Launcher:
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, interrupt)
         wall_start = time.monotonic()
-        import tempfile
-
         with tempfile.TemporaryDirectory(prefix="coexplore-") as tmp:
             state_dir = self.args.state_dir or Path(tmp)
             try:

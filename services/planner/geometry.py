@@ -5,19 +5,21 @@ is the length of the shortest free path), a thin layer over
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
 
 from common.grid.geometric_map import GeometricMap, distance_step, distances_from, plan_path
-from common.grid.inflation import rasterise_circles
 from common.msgs import GridInfo
 from common.settings import Settings
 from services.planner.strategies.base import Circle
 
 
 class PlanningGeometry:
-    """Distances from the robot, approach spots and paths avoiding ``forbidden`` discs."""
+    """Distances from the robot, approach spots and paths for one planning stage (one
+    :class:`GeometricMap`, built once; paths avoid the forbidden discs they are given)."""
 
     def __init__(
         self,
@@ -25,7 +27,6 @@ class PlanningGeometry:
         info: GridInfo,
         robot_xy_m: tuple[float, float],
         settings: Settings,
-        forbidden: tuple[Circle, ...] = (),
     ) -> None:
         grid = settings.grid.model_copy(
             update={
@@ -35,7 +36,6 @@ class PlanningGeometry:
         self.gmap = GeometricMap(cells, info, grid)
         self.info = info
         self.robot_xy_m = robot_xy_m
-        self.forbidden = forbidden
 
     def robot_distances(self, targets_xy_m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return distances_from(self.gmap, self.robot_xy_m, targets_xy_m)
@@ -47,8 +47,7 @@ class PlanningGeometry:
         return step.robot_row, step.pairwise
 
     def approach_point(self, x_m: float, y_m: float, within_m: float) -> tuple[float, float] | None:
-        """The cell nearest to (x, y), within ``within_m``, that the robot can reach and
-        that lies outside every forbidden disc."""
+        """The cell nearest to (x, y), within ``within_m``, that the robot can reach."""
         info = self.info
         res = info.resolution_m
         reach = math.ceil(within_m / res)
@@ -58,10 +57,7 @@ class PlanningGeometry:
         c0, c1 = max(0, col - reach), min(info.cols, col + reach + 1)
         if r1 <= r0 or c1 <= c0:
             return None
-        ok = self.gmap.reachable(self.robot_xy_m)[r0:r1, c0:c1]
-        if self.forbidden:
-            ok = ok & ~rasterise_circles(info, self.forbidden)[r0:r1, c0:c1]
-        rr, cc = np.nonzero(ok)
+        rr, cc = np.nonzero(self.reachable[r0:r1, c0:c1])
         if rr.size == 0:
             return None
         xs = info.origin_x_m + (cc + c0 + 0.5) * res
@@ -72,6 +68,14 @@ class PlanningGeometry:
             return None
         return (float(xs[best]), float(ys[best]))
 
-    def path_to(self, x_m: float, y_m: float) -> npt.NDArray[np.float64] | None:
-        """The route (N, 2) [m] from the robot to (x, y), or None when unreachable."""
-        return plan_path(self.gmap, self.robot_xy_m, (x_m, y_m), self.forbidden)
+    @cached_property
+    def reachable(self) -> npt.NDArray[np.bool_]:
+        """Navigable cells of the robot's component (computed once per stage)."""
+        return self.gmap.reachable(self.robot_xy_m)
+
+    def path_to(
+        self, x_m: float, y_m: float, forbidden: Sequence[Circle] = ()
+    ) -> npt.NDArray[np.float64] | None:
+        """The route (N, 2) [m] from the robot to (x, y) outside the ``forbidden`` discs,
+        or None when unreachable."""
+        return plan_path(self.gmap, self.robot_xy_m, (x_m, y_m), forbidden)

@@ -131,13 +131,8 @@ class PlannerService:
             mission=self._mission_view(),
         )
         robot_xy = (self.pose.x_m, self.pose.y_m)
-        probe = PlanningGeometry(cells, self.grid.info, robot_xy, self.settings)
-        decision = self.strategy.decide(inputs, probe, self.settings)
-        geometry = (
-            PlanningGeometry(cells, self.grid.info, robot_xy, self.settings, decision.forbidden)
-            if decision.forbidden
-            else probe
-        )
+        geometry = PlanningGeometry(cells, self.grid.info, robot_xy, self.settings)
+        decision = self.strategy.decide(inputs, geometry, self.settings)
         self.last_detail = "; ".join(decision.notes)
         key = keys.plan(self.robot)
         ctx.publish(
@@ -160,7 +155,7 @@ class PlannerService:
             ),
         )
         for waypoint in decision.waypoints:
-            path = geometry.path_to(waypoint.x_m, waypoint.y_m)
+            path = geometry.path_to(waypoint.x_m, waypoint.y_m, decision.forbidden)
             if path is not None:
                 self._publish_goal(ctx, waypoint, path=path)
                 return

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -84,3 +86,30 @@ def standing_spots(
         if spot is not None:
             spots.append(spot)
     return spots
+
+
+def inside(xy: tuple[float, float], circles: Iterable[Circle]) -> bool:
+    """Whether (x, y) lies in one of the discs."""
+    return any(math.hypot(xy[0] - x, xy[1] - y) < r for x, y, r in circles)
+
+
+class FrontierMemory:
+    """Frontier spots the robot has stood at (within ``radius_m``): they stay dormant,
+    because what lies behind them could not be observed from there."""
+
+    def __init__(self, radius_m: float) -> None:
+        self.radius_m = radius_m
+        self.reached: list[tuple[float, float]] = []
+
+    def _known(self, xy: tuple[float, float]) -> bool:
+        return any(math.hypot(xy[0] - x, xy[1] - y) < self.radius_m for x, y in self.reached)
+
+    def fresh(
+        self, spots: Sequence[tuple[float, float]], robot_xy_m: tuple[float, float]
+    ) -> list[tuple[float, float]]:
+        """Remember the spots the robot stands at now; the spots not yet dormant."""
+        for xy in spots:
+            at_robot = math.hypot(xy[0] - robot_xy_m[0], xy[1] - robot_xy_m[1]) < self.radius_m
+            if at_robot and not self._known(xy):
+                self.reached.append(xy)
+        return [xy for xy in spots if not self._known(xy)]

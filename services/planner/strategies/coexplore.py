@@ -47,9 +47,11 @@ from common.msgs import MissionSpec, ObjectNode, WaypointKind
 from common.settings import Settings
 from services.planner.strategies.base import (
     Circle,
+    FrontierMemory,
     Geometry,
     PlanDecision,
     Waypoint,
+    inside,
     standing_spots,
 )
 from services.planner.strategies.frontier_then_target import (
@@ -158,15 +160,15 @@ class CoExplore:
 
     def __init__(self) -> None:
         self.visited: list[tuple[float, float]] = []
-        self.reached_frontiers: list[tuple[float, float]] = []
-        self._values_key: tuple[int, frozenset[str]] | None = None
+        self.frontiers = FrontierMemory(DORMANT_RADIUS_M)
+        self._values_key: tuple[Dfa, frozenset[str]] | None = None
         self._values: MissionValues | None = None
 
     def _mission_values(
         self, mission: MissionView, mapped: frozenset[str], settings: Settings
     ) -> MissionValues:
         atoms = {a for a in mission.dfa.atoms if mission.category(a) in mapped}
-        key = (id(mission.dfa), frozenset(atoms))
+        key = (mission.dfa, frozenset(atoms))
         if self._values is None or key != self._values_key:
             spec = MissionSpec(name="", formula="true", atoms=mission.atom_specs)
             dwell = {a: mission.dwell_s(a) for a in mission.atom_specs}
@@ -227,7 +229,7 @@ class CoExplore:
                     if obj.category != category:
                         continue
                     spot = geometry.approach_point(obj.x_m, obj.y_m, APPROACH_FRACTION * r_visit)
-                    if spot is None or _inside(spot, forbidden):
+                    if spot is None or inside(spot, forbidden):
                         notes.append(f"{category} #{obj.object_id}: no safe reachable spot")
                         continue
                     candidates.append(
@@ -242,15 +244,8 @@ class CoExplore:
                         )
                     )
         candidates += self._semantic(inputs, geometry, pending, forbidden, settings)
-        spots = standing_spots(inputs.frontiers_xy_m, geometry)
-        for x, y in spots:
-            if math.hypot(x - robot[0], y - robot[1]) < DORMANT_RADIUS_M:
-                self.reached_frontiers.append((x, y))
-        candidates += [
-            Waypoint("frontier", x, y, p.v_g, 0.0, "frontier")
-            for x, y in spots
-            if not _near((x, y), self.reached_frontiers, DORMANT_RADIUS_M)
-        ]
+        spots = self.frontiers.fresh(standing_spots(inputs.frontiers_xy_m, geometry), robot)
+        candidates += [Waypoint("frontier", x, y, p.v_g, 0.0, "frontier") for x, y in spots]
         if not candidates:
             return PlanDecision((), tuple(forbidden), tuple(notes))
         xy = np.array([[w.x_m, w.y_m] for w in candidates], dtype=np.float64)
@@ -294,7 +289,7 @@ class CoExplore:
                 if _near((x, y), self.visited, VISITED_RADIUS_M):
                     continue  # visited without finding it: worth 0 from now on
                 spot = geometry.approach_point(x, y, SEMANTIC_SNAP_M)
-                if spot is None or _inside(spot, forbidden):
+                if spot is None or inside(spot, forbidden):
                     continue
                 if math.hypot(spot[0] - robot[0], spot[1] - robot[1]) < DORMANT_RADIUS_M:
                     # Standing at its spot: the robot has looked from here.
@@ -306,7 +301,3 @@ class CoExplore:
 
 def _near(xy: tuple[float, float], points: Iterable[tuple[float, float]], radius_m: float) -> bool:
     return any(math.hypot(xy[0] - x, xy[1] - y) < radius_m for x, y in points)
-
-
-def _inside(xy: tuple[float, float], circles: Iterable[Circle]) -> bool:
-    return any(math.hypot(xy[0] - x, xy[1] - y) < r for x, y, r in circles)

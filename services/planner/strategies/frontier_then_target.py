@@ -17,9 +17,11 @@ from common.ltlf.analysis import blocking_states, forbidden_atoms, outgoing_atom
 from common.settings import Settings
 from services.planner.strategies.base import (
     Circle,
+    FrontierMemory,
     Geometry,
     PlanDecision,
     Waypoint,
+    inside,
     standing_spots,
 )
 from services.planner.world_model import PlanningInputs
@@ -43,7 +45,7 @@ class FrontierThenTarget:
     name = "frontier_then_target"
 
     def __init__(self) -> None:
-        self.reached: list[tuple[float, float]] = []
+        self.frontiers = FrontierMemory(DORMANT_RADIUS_M)
 
     def decide(
         self, inputs: PlanningInputs, geometry: Geometry, settings: Settings
@@ -74,7 +76,7 @@ class FrontierThenTarget:
                     if spot is None:
                         notes.append(f"{category} #{obj.object_id}: no reachable spot near it")
                         continue
-                    if any(np.hypot(spot[0] - x, spot[1] - y) < r for x, y, r in forbidden):
+                    if inside(spot, forbidden):
                         notes.append(f"{category} #{obj.object_id}: next to a forbidden object")
                         continue
                     targets.append(
@@ -88,22 +90,19 @@ class FrontierThenTarget:
                             dwell_s=mission.dwell_s(atom) + DWELL_MARGIN_S,
                         )
                     )
-        robot = inputs.robot_xy_m
-        spots = standing_spots(inputs.frontiers_xy_m, geometry)
-        for x, y in spots:
-            if np.hypot(x - robot[0], y - robot[1]) < DORMANT_RADIUS_M:
-                self.reached.append((x, y))
+        spots = self.frontiers.fresh(
+            standing_spots(inputs.frontiers_xy_m, geometry), inputs.robot_xy_m
+        )
         frontiers = [
             Waypoint(
                 kind="frontier",
-                x_m=float(x),
-                y_m=float(y),
+                x_m=x,
+                y_m=y,
                 value=settings.planner.v_g,
                 cost=0.0,
                 label="frontier",
             )
             for x, y in spots
-            if not any(np.hypot(x - rx, y - ry) < DORMANT_RADIUS_M for rx, ry in self.reached)
         ]
         by_distance = self._by_distance(frontiers, geometry)
         far_first = [w for w in by_distance if w.cost >= NEAR_FRONTIER_M] + [

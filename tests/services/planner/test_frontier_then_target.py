@@ -81,10 +81,8 @@ def test_forbidden_object_becomes_a_disc_the_path_avoids() -> None:
     assert decision.forbidden and decision.forbidden[0][:2] == (3.0, 2.5)
     target = decision.next
     assert target is not None and target.kind == "mission"
-    geometry = PlanningGeometry(
-        mission.cells, mission.info, mission.robot_xy_m, SETTINGS, decision.forbidden
-    )
-    path = geometry.path_to(target.x_m, target.y_m)
+    geometry = PlanningGeometry(mission.cells, mission.info, mission.robot_xy_m, SETTINGS)
+    path = geometry.path_to(target.x_m, target.y_m, decision.forbidden)
     assert path is not None
     # Sample the path densely: it never enters the sofa's disc.
     for a, b in itertools.pairwise(path):
