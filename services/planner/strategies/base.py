@@ -10,7 +10,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
-from common.msgs import WaypointKind
+from common.msgs import ObjectNode, WaypointKind
 from common.settings import Settings
 from services.planner.world_model import PlanningInputs
 
@@ -113,3 +113,18 @@ class FrontierMemory:
             if at_robot and not self._known(xy):
                 self.reached.append(xy)
         return [xy for xy in spots if not self._known(xy)]
+
+
+#: Stand this close to a target (fraction of r_visit), leaving room for the follower's
+#: goal tolerance and the estimate's noise.
+APPROACH_FRACTION = 0.8
+
+
+def target_spot(
+    geometry: Geometry, obj: ObjectNode, settings: Settings
+) -> tuple[float, float] | None:
+    """Where the robot stands to be within r_visit of ``obj`` (paper §IV-C, W_m): the
+    reachable spot nearest to the object within APPROACH_FRACTION r_visit; None if none.
+    Every strategy places its mission waypoints with this one function."""
+    r_visit = settings.mission.r_visit_m
+    return geometry.approach_point(obj.x_m, obj.y_m, APPROACH_FRACTION * r_visit)

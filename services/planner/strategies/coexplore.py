@@ -53,9 +53,9 @@ from services.planner.strategies.base import (
     Waypoint,
     inside,
     standing_spots,
+    target_spot,
 )
 from services.planner.strategies.frontier_then_target import (
-    APPROACH_FRACTION,
     DORMANT_RADIUS_M,
     DWELL_MARGIN_S,
     FORBIDDEN_MARGIN_M,
@@ -228,7 +228,7 @@ class CoExplore:
                 for obj in inputs.objects:
                     if obj.category != category:
                         continue
-                    spot = geometry.approach_point(obj.x_m, obj.y_m, APPROACH_FRACTION * r_visit)
+                    spot = target_spot(geometry, obj, settings)
                     if spot is None or inside(spot, forbidden):
                         notes.append(f"{category} #{obj.object_id}: no safe reachable spot")
                         continue

@@ -23,14 +23,12 @@ from services.planner.strategies.base import (
     Waypoint,
     inside,
     standing_spots,
+    target_spot,
 )
 from services.planner.world_model import PlanningInputs
 
 #: Extra clearance [m] kept from forbidden objects beyond r_visit.
 FORBIDDEN_MARGIN_M = 0.25
-#: Stand this close to a target (fraction of r_visit), leaving room for the follower's
-#: goal tolerance and the estimate's noise.
-APPROACH_FRACTION = 0.8
 #: Dwell this much longer than τ [s]: the monitor needs τ of continuous presence.
 DWELL_MARGIN_S = 1.0
 #: A frontier waypoint closer than this [m] is where the robot already stands: going
@@ -72,7 +70,7 @@ class FrontierThenTarget:
                 for obj in inputs.objects:
                     if obj.category != category:
                         continue
-                    spot = geometry.approach_point(obj.x_m, obj.y_m, APPROACH_FRACTION * r_visit)
+                    spot = target_spot(geometry, obj, settings)
                     if spot is None:
                         notes.append(f"{category} #{obj.object_id}: no reachable spot near it")
                         continue

@@ -11,7 +11,8 @@ from common.ltlf.compiler import compile_ltlf
 from common.msgs import AtomSpec, GridInfo, ObjectNode, Pose2D
 from common.settings import Settings
 from services.planner.geometry import PlanningGeometry
-from services.planner.strategies.frontier_then_target import APPROACH_FRACTION, FrontierThenTarget
+from services.planner.strategies.base import APPROACH_FRACTION
+from services.planner.strategies.frontier_then_target import FrontierThenTarget
 from services.planner.world_model import MissionView, PlanningInputs
 
 SETTINGS = Settings()
