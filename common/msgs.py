@@ -207,7 +207,7 @@ class FrontierList(Message):
 class ObjectNode(Message):
     """An object prototype o = (λ, x, c, n, h) (paper eq. 4)."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     object_id: int
     category: str
     x_m: float
@@ -215,6 +215,9 @@ class ObjectNode(Message):
     confidence: float = Field(ge=0.0, le=1.0)
     times_seen: int = Field(ge=1)
     room_id: int | None = None
+    #: The estimated footprint [m]: the convex hull of the object's surface points seen
+    #: with depth (a point or a segment after one view); empty when unknown.
+    footprint_xy_m: tuple[tuple[float, float], ...] = ()
 
 
 class RoomNode(Message):
@@ -233,7 +236,7 @@ class SceneGraph(Message):
     """Objects and rooms of S_k plus the related categories L_rel per mission category,
     ``scene/graph``."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     objects: tuple[ObjectNode, ...]
     rooms: tuple[RoomNode, ...]
@@ -273,9 +276,11 @@ class DfaMsg(Message):
     default τ_visit filled in, 0 for atoms that only occur negated), so that consumers
     need not read the mission file."""
 
-    schema_version: Literal[2] = 2
+    schema_version: Literal[3] = 3
     header: Header
     mission_name: str
+    #: The mission's formula text (placeholders filled), for consumers that judge it.
+    formula: str = ""
     atoms: tuple[str, ...]
     atom_specs: dict[str, AtomSpec] = Field(default_factory=dict)
     n_states: int = Field(ge=1)
@@ -299,11 +304,13 @@ MissionStatus = Literal["running", "accepted", "violated", "infeasible"]
 class MissionState(Message):
     """The monitor's state q_k and verdict, ``mission/state``."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     mission_name: str
     dfa_state: int
     status: MissionStatus
+    #: Why the status is final (empty while running), for people.
+    reason: str = ""
     true_atoms: tuple[str, ...] = ()
     dwell_progress_s: dict[str, float] = Field(default_factory=dict)
     history: tuple[DfaTransition, ...] = ()
@@ -396,7 +403,7 @@ class EpisodeSummary(Message):
     ``trajectory_sha256`` digests the true pose (tick, x, y, yaw as little-endian
     int64 + 3 float64) of every tick: equal digests mean identical trajectories."""
 
-    schema_version: Literal[2] = 2
+    schema_version: Literal[3] = 3
     header: Header
     outcome: EpisodeOutcome
     sim_time_s: float
@@ -406,6 +413,22 @@ class EpisodeSummary(Message):
     collisions: int = 0
     mission_name: str = ""
     trajectory_sha256: str = ""
+    #: Why the episode ended, for people (the mission's reason and the judge's view).
+    end_reason: str = ""
+    #: Ground truth (``common.world.judge``), when the world is simulated: whether the
+    #: true trace satisfies the formula; None when there is no ground truth (replay).
+    gt_satisfied: bool | None = None
+    #: Failure causes by the judge: expl, seq, avoid, false_accept, missed,
+    #: false_infeasible, stuck.
+    causes: tuple[str, ...] = ()
+    #: Time to satisfaction [s] from the first motion (ground truth), None if never.
+    tts_s: float | None = None
+    #: Longest stand-still [s] that was not a dwell.
+    stuck_s: float = 0.0
+    #: Categories the mission needed, present in the house, never detected.
+    undetected: tuple[str, ...] = ()
+    #: The formula that was judged (placeholders filled).
+    formula: str = ""
 
 
 class SetMissionRequest(Message):

@@ -447,8 +447,16 @@ class Launcher:
         s = self.summary
         if s is not None:
             speed = s.sim_time_s / s.wall_time_s if s.wall_time_s > 0 else float("nan")
+            if s.gt_satisfied is None:
+                truth = "no ground truth (not simulated)"
+            else:
+                truth = "SATISFIED" if s.gt_satisfied else "NOT SATISFIED"
+                if s.causes:
+                    truth += "   causes: " + ", ".join(s.causes)
             lines += [
-                f"  outcome     {s.outcome.upper()}",
+                f"  outcome     {s.outcome.upper()}   (the robot's own verdict)",
+                f"  truth       {truth}",
+                f"  why         {s.end_reason or '-'}",
                 f"  sim time    {s.sim_time_s:.1f} s   (episode wall {s.wall_time_s:.1f} s, "
                 f"{speed:.1f}x real time; total wall {wall_s:.1f} s)",
                 f"  distance    {s.distance_m:.2f} m",

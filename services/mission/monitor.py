@@ -83,6 +83,8 @@ class MonitorState:
     history: tuple[DfaTransition, ...] = ()
     steps: int = 0
     stamp_s: float | None = None
+    #: Why the status is final, for people (empty while running).
+    reason: str = ""
 
     @property
     def done(self) -> bool:
@@ -97,6 +99,7 @@ class MonitorState:
             "history": [t.model_dump(mode="json") for t in self.history],
             "steps": self.steps,
             "stamp_s": self.stamp_s,
+            "reason": self.reason,
         }
 
     @classmethod
@@ -112,6 +115,7 @@ class MonitorState:
             history=tuple(DfaTransition.model_validate(t) for t in data["history"]),
             steps=int(data["steps"]),
             stamp_s=None if data["stamp_s"] is None else float(data["stamp_s"]),
+            reason=str(data.get("reason", "")),
         )
 
 
@@ -212,10 +216,17 @@ class MissionModel:
                 stamp_s=stamp_s, source=state.dfa_state, target=q, true_atoms=tuple(true)
             )
             history = (*history, transition)
+        status = self.status_of(q)
+        reason = ""
+        if status == "accepted":
+            reason = f"accepted at {stamp_s:.1f} s"
+        elif status == "violated":
+            reason = f"violated at {stamp_s:.1f} s ({'+'.join(true) or 'no atom'} true)"
         return replace(
             state,
             dfa_state=q,
-            status=self.status_of(q),
+            status=status,
+            reason=reason,
             true_atoms=tuple(true),
             stay_s=stay,
             history=history,
@@ -237,6 +248,7 @@ class MissionModel:
             mission_name=self.name,
             dfa_state=state.dfa_state,
             status=state.status,
+            reason=state.reason,
             true_atoms=state.true_atoms,
             dwell_progress_s=self.dwell_progress_s(state),
             history=state.history,
@@ -266,18 +278,23 @@ class MissionMonitor:
         self.state = self.model.step(self.state, x_m, y_m, objs, dt_s, stamp_s)
         return self.state
 
-    def declare_infeasible(self) -> bool:
+    def declare_infeasible(self, reason: str = "") -> bool:
         """Latch ``infeasible`` on a running mission (the planner has nothing left to do)."""
         if self.state.status != "running":
             return False
-        self.state = replace(self.state, status="infeasible")
+        self.state = replace(self.state, status="infeasible", reason=reason)
         return True
 
     def check_infeasible(self, mapped_categories: Iterable[str], frontiers_remain: bool) -> bool:
         """Latch ``infeasible`` on a running mission that can no longer be completed."""
+        mapped = {normalise_category(c) for c in mapped_categories}
         if self.state.status == "running" and self.model.infeasible(
-            self.state.dfa_state, mapped_categories, frontiers_remain
+            self.state.dfa_state, mapped, frontiers_remain
         ):
-            self.state = replace(self.state, status="infeasible")
+            missing = sorted({p.category for p in self.model.propositions.values()} - mapped)
+            reason = "explored everything; no way to finish with the objects found"
+            if missing:
+                reason += " (never found: " + ", ".join(missing) + ")"
+            self.state = replace(self.state, status="infeasible", reason=reason)
             return True
         return False

@@ -190,9 +190,8 @@ class MissionService:
             (o.category for o in self.objects), self.frontiers_remain
         ):
             log.info("mission infeasible: no frontier left and no way to finish it")
-        if (
-            self.idle_plans >= self.settings.mission.stuck_plans
-            and self.monitor.declare_infeasible()
+        if self.idle_plans >= self.settings.mission.stuck_plans and self.monitor.declare_infeasible(
+            "explored everything; the objects it still needs are mapped but cannot be reached"
         ):
             log.info("mission infeasible: explored, and what it needs cannot be reached")
         model = self.monitor.model
@@ -200,7 +199,8 @@ class MissionService:
         if self._publish_dfa or ctx.tick % DFA_REPEAT_TICKS == 0:
             key = keys.mission_dfa(self.robot)
             atoms = effective_atoms(self.spec, self.settings.mission.tau_visit_s)
-            ctx.publish(key, dfa_to_msg(model.dfa, ctx.header(key), self.spec.name, atoms))
+            msg = dfa_to_msg(model.dfa, ctx.header(key), self.spec.name, atoms)
+            ctx.publish(key, msg.model_copy(update={"formula": self.spec.formula}))
             self._publish_dfa = False
         key = keys.mission_state(self.robot)
         ctx.publish(key, model.to_msg(self.monitor.state, ctx.header(key)))

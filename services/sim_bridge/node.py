@@ -17,11 +17,15 @@ import struct
 import time
 from collections.abc import Sequence
 
+import numpy as np
+
 from common import keys
 from common.bus.service import Input, RequestHandler, TickContext
 from common.bus.zenoh_bus import open_bus
+from common.ltlf.parser import LtlfSyntaxError, parse
 from common.msgs import (
     CameraFrame,
+    DfaMsg,
     EpisodeOutcome,
     EpisodeSummary,
     LaserScan,
@@ -29,9 +33,11 @@ from common.msgs import (
     NavGoal,
     NDArray,
     PoseStamped,
+    SceneGraph,
 )
 from common.settings import Settings
 from common.world.house import House
+from common.world.judge import EstimatedObject, JudgeParams, TrueObject, causes, judge
 from common.world.load import load_house
 from services.sim_bridge.base import BaseGoal
 from services.sim_bridge.recording import is_sensor_key, replay
@@ -62,7 +68,20 @@ class SimBridgeService:
         self.inputs: Sequence[Input] = (
             Input(keys.nav_goal(self.robot), NavGoal, producer="planner", lag=1),
             Input(keys.mission_state(self.robot), MissionState, producer="mission", lag=1),
+            # For the ground-truth judge at the end (never for the simulation itself).
+            Input(keys.mission_dfa(self.robot), DfaMsg, producer="mission", lag=1, keep_last=1),
+            Input(
+                keys.scene_graph(self.robot),
+                SceneGraph,
+                producer="perception",
+                lag=1,
+                keep_last=1,
+            ),
         )
+        self._true_xy: list[tuple[float, float]] = []
+        self._dfa: DfaMsg | None = None
+        self._scene: SceneGraph | None = None
+        self._state: MissionState | None = None
         self._goal: BaseGoal | None = None
         self._wall_start = time.monotonic()
         self.outcome: EpisodeOutcome | None = None
@@ -91,6 +110,7 @@ class SimBridgeService:
         self._trajectory.update(
             struct.pack("<qddd", ctx.tick, true_pose.x_m, true_pose.y_m, true_pose.yaw_rad)
         )
+        self._true_xy.append((true_pose.x_m, true_pose.y_m))
         v, w = self.sim.velocity
         key = keys.pose(self.robot)
         ctx.publish(
@@ -134,9 +154,16 @@ class SimBridgeService:
         self._check_end(ctx)
 
     def _check_end(self, ctx: TickContext) -> None:
+        dfa = ctx.latest(keys.mission_dfa(self.robot))
+        if isinstance(dfa, DfaMsg):
+            self._dfa = dfa
+        scene = ctx.latest(keys.scene_graph(self.robot))
+        if isinstance(scene, SceneGraph):
+            self._scene = scene
         for state in ctx.inbox.get(keys.mission_state(self.robot), []):
             assert isinstance(state, MissionState)
             self.mission_name = state.mission_name
+            self._state = state
             if state.status in _FINAL_STATUSES and self.outcome is None:
                 self.outcome = _FINAL_STATUSES[state.status]
         if self.outcome is None and ctx.stamp_s >= self.settings.clock.max_sim_time_s:
@@ -145,19 +172,82 @@ class SimBridgeService:
             return
         ctx.final = True
         key = keys.episode(self.robot)
-        ctx.publish(
-            key,
-            EpisodeSummary(
-                header=ctx.header(key),
-                outcome=self.outcome,
-                sim_time_s=ctx.stamp_s,
-                wall_time_s=time.monotonic() - self._wall_start,
-                distance_m=self.sim.distance_m,
-                coverage=min(1.0, self.sim.observed_free_fraction()),
-                collisions=self.sim.collisions,
-                mission_name=self.mission_name,
-                trajectory_sha256=self._trajectory.hexdigest(),
-            ),
+        summary = EpisodeSummary(
+            header=ctx.header(key),
+            outcome=self.outcome,
+            sim_time_s=ctx.stamp_s,
+            wall_time_s=time.monotonic() - self._wall_start,
+            distance_m=self.sim.distance_m,
+            coverage=min(1.0, self.sim.observed_free_fraction()),
+            collisions=self.sim.collisions,
+            mission_name=self.mission_name,
+            trajectory_sha256=self._trajectory.hexdigest(),
+        )
+        ctx.publish(key, self._judged(summary, ctx.dt_s))
+
+    def _judged(self, summary: EpisodeSummary, dt_s: float) -> EpisodeSummary:
+        """The summary with the ground truth's verdict (:mod:`common.world.judge`)."""
+        robot_reason = self._state.reason if self._state is not None else ""
+        if summary.outcome == "timeout":
+            robot_reason = f"the simulated time ran out ({summary.sim_time_s:.0f} s)"
+        dfa = self._dfa
+        if dfa is None or not dfa.formula:
+            return summary.model_copy(update={"end_reason": robot_reason})
+        try:
+            formula = parse(dfa.formula)
+        except LtlfSyntaxError:
+            return summary.model_copy(update={"end_reason": robot_reason})
+        params = JudgeParams(r_visit_m=self.settings.mission.r_visit_m)
+        objects = [TrueObject(o.category, o.footprint) for o in self.sim.house.objects]
+        estimated = [
+            EstimatedObject(o.category, o.x_m, o.y_m)
+            for o in (self._scene.objects if self._scene is not None else ())
+        ]
+        believed = self._state.history if self._state is not None else ()
+        j = judge(
+            formula,
+            dfa.atom_specs,
+            objects,
+            np.asarray(self._true_xy, dtype=np.float64),
+            dt_s,
+            believed=believed,
+            estimated=estimated,
+            params=params,
+        )
+        found = causes(summary.outcome, j, params)
+        tts = None
+        if j.satisfied_tick is not None and j.satisfied:
+            tts = (j.satisfied_tick - (j.first_motion_tick or 0)) * dt_s
+        truth = "satisfied" if j.satisfied else "not satisfied"
+        if j.satisfied and j.satisfied_tick is not None:
+            truth += f" at {j.satisfied_tick * dt_s:.1f} s"
+        details = []
+        if j.undetected:
+            details.append("never detected: " + ", ".join(j.undetected))
+        if j.uncredited:
+            t = j.uncredited[0]
+            details.append(
+                f"believed {'+'.join(t.true_atoms) or 'step'} at {t.stamp_s:.1f} s "
+                "without the true object"
+            )
+        if j.violated:
+            details.append("entered a forbidden object's range")
+        if "stuck" in found and j.stuck_since_tick is not None:
+            details.append(f"no progress since {j.stuck_since_tick * dt_s:.1f} s")
+        reason = robot_reason or summary.outcome
+        reason += f"; ground truth: {truth}"
+        if details:
+            reason += " (" + "; ".join(details) + ")"
+        return summary.model_copy(
+            update={
+                "end_reason": reason,
+                "gt_satisfied": j.satisfied,
+                "causes": found,
+                "tts_s": tts,
+                "stuck_s": j.stuck_s,
+                "undetected": j.undetected,
+                "formula": dfa.formula,
+            }
         )
 
 
