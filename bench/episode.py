@@ -17,7 +17,7 @@ import importlib
 import os
 import socket
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +37,7 @@ SERVERS = ("router", "vlm_stub")
 class EpisodeResult:
     summary: EpisodeSummary | None
     results: dict[str, RunResult] = field(default_factory=dict)
+    recorded: dict[str, list[Any]] = field(default_factory=dict)
 
 
 @contextlib.contextmanager
@@ -77,8 +78,10 @@ def episode_environment(
     state_dir: Path,
     max_sim_time_s: float,
     strategy: str = "frontier_then_target",
+    extra_env: Mapping[str, str] | None = None,
 ) -> dict[str, str]:
-    """The variables ``coexplore up`` would set for the same options."""
+    """The variables ``coexplore up`` would set for the same options, plus ``extra_env``
+    (settings overrides such as ``COEXPLORE_WORLD__START`` or ``COEXPLORE_PLANNER__V_G``)."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("COEXPLORE_")}
     env.update(
         {
@@ -96,6 +99,7 @@ def episode_environment(
             "COEXPLORE_STATE_DIR": str(state_dir),
         }
     )
+    env.update(extra_env or {})
     return env
 
 
@@ -107,12 +111,23 @@ async def run_episode(
     compose: Path = DEFAULT_COMPOSE,
     max_sim_time_s: float = 600.0,
     strategy: str = "frontier_then_target",
+    extra_env: Mapping[str, str] | None = None,
+    record_keys: Sequence[str] = (),
 ) -> EpisodeResult:
-    """Run one lockstep episode in this event loop."""
+    """Run one lockstep episode in this event loop. Messages on ``record_keys`` (full
+    keys, e.g. ``keys.plan(robot)``) are kept, decoded, in ``EpisodeResult.recorded``."""
     vlm_port = _free_port()
     with tempfile.TemporaryDirectory(prefix="coexplore-episode-") as tmp:
         env = episode_environment(
-            seed, house, mission, placeholders, vlm_port, Path(tmp), max_sim_time_s, strategy
+            seed,
+            house,
+            mission,
+            placeholders,
+            vlm_port,
+            Path(tmp),
+            max_sim_time_s,
+            strategy,
+            extra_env,
         )
         specs = load_compose(compose, env)
         net = InMemoryNetwork()
@@ -141,7 +156,15 @@ async def run_episode(
             async for sample in episode_sub:
                 summaries.append(codec.decode(sample.payload, EpisodeSummary))
 
+        recorded: dict[str, list[Any]] = {key: [] for key in record_keys}
+
+        async def record(key: str) -> None:
+            async for sample in listener.subscribe(key):
+                with contextlib.suppress(codec.DecodeError):
+                    recorded[key].append(codec.decode_any(sample.payload))
+
         collector = asyncio.create_task(collect())
+        recorders = [asyncio.create_task(record(key)) for key in record_keys]
         try:
             if "vlm_stub" in specs:
                 await _wait_http(vlm_port)
@@ -152,10 +175,13 @@ async def run_episode(
                 with contextlib.suppress(Exception):
                     await asyncio.wait_for(task, 10)
             collector.cancel()
+            for recorder in recorders:
+                recorder.cancel()
             await listener.close()
         return EpisodeResult(
             summary=summaries[-1] if summaries else None,
             results={r.service: r for r in results},
+            recorded=recorded,
         )
 
 

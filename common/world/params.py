@@ -104,3 +104,6 @@ class WorldParams(BaseModel):
     resolution_m: float = 0.05
     #: the procedural houses (``load_house(..., generator=...)``)
     generator: GeneratorParams = GeneratorParams()
+    #: the robot's start pose (x [m], y [m], yaw [rad]) instead of the house's own
+    #: (benchmark episodes start from seeded poses); None: the house's start
+    start: tuple[float, float, float] | None = None

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import dataclasses
 import hashlib
 import logging
 import struct
@@ -32,6 +33,7 @@ from common.msgs import (
     MissionState,
     NavGoal,
     NDArray,
+    Pose2D,
     PoseStamped,
     SceneGraph,
 )
@@ -270,7 +272,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def build(settings: Settings, args: argparse.Namespace) -> SimBridgeService:
-    return SimBridgeService(settings, load_house(args.house, settings.seed))
+    house = load_house(args.house, settings.seed)
+    if settings.world.start is not None:
+        x_m, y_m, yaw_rad = settings.world.start
+        house = dataclasses.replace(house, start=Pose2D(x_m=x_m, y_m=y_m, yaw_rad=yaw_rad))
+    return SimBridgeService(settings, house)
 
 
 def serves(args: argparse.Namespace) -> bool:
