@@ -12,6 +12,9 @@ BENCHMARKS: dict[str, str] = {
     "bus": "ping-pong latency of the Bus against raw zenoh; lockstep overhead",
     "perception": "scene-graph prototypes against ground truth with the VLM stub",
     "world": "simulated sensors and house generation",
+    "table1": "the paper's Table I: five mission families x methods, judged on the ground truth",
+    "table2": "the paper's Table II: ablation of the semantic hints",
+    "table4": "the paper's Table IV: value sensitivity sweeps",
 }
 
 

@@ -107,3 +107,5 @@ class WorldParams(BaseModel):
     #: the robot's start pose (x [m], y [m], yaw [rad]) instead of the house's own
     #: (benchmark episodes start from seeded poses); None: the house's start
     start: tuple[float, float, float] | None = None
+    #: the seed of a ``generated`` house; None: the episode's seed
+    house_seed: int | None = None

@@ -272,7 +272,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def build(settings: Settings, args: argparse.Namespace) -> SimBridgeService:
-    house = load_house(args.house, settings.seed)
+    house_seed = settings.world.house_seed
+    house = load_house(args.house, settings.seed if house_seed is None else house_seed)
     if settings.world.start is not None:
         x_m, y_m, yaw_rad = settings.world.start
         house = dataclasses.replace(house, start=Pose2D(x_m=x_m, y_m=y_m, yaw_rad=yaw_rad))
