@@ -9,6 +9,7 @@ snapshots in ``tests/contract/schemas/`` enforce it). Arrays travel as :class:`N
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
@@ -336,24 +337,28 @@ class Plan(Message):
     ``exploration_done``: no frontier is left that the robot can reach and learn from
     (the mission service then judges feasibility on what is mapped, paper §V)."""
 
-    schema_version: Literal[2] = 2
+    schema_version: Literal[3] = 3
     header: Header
     dfa_state: int
     waypoints: tuple[PlanWaypoint, ...]
     exploration_done: bool = False
+    #: Why the planner has nothing to do, for people ("gave up: no progress since ...").
+    note: str = ""
 
 
 class NavGoal(Message):
-    """Where the base goes next, ``nav/goal``: the path (float64 (N, 2) in metres, map
-    frame) to the goal, then stay ``dwell_s`` there. ``stop`` halts the base."""
+    """Where the base goes next, ``nav/goal``: first turn in place by ``turn_rad``
+    (counter-clockwise positive; a look-around), then the path (float64 (N, 2) in metres,
+    map frame) to the goal, then stay ``dwell_s`` there. ``stop`` halts the base."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     goal_id: int
     goal: Pose2D
     path_xy_m: NDArray
     dwell_s: float = Field(default=0.0, ge=0.0)
     stop: bool = False
+    turn_rad: float = Field(default=0.0, ge=-4 * math.pi, le=4 * math.pi)
 
 
 class ClockTick(Message):

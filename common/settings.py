@@ -7,15 +7,38 @@ the ``COEXPLORE_`` prefix and ``__`` between levels, e.g.
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from common.grid.params import GridParams
 from common.ltlf.params import MissionParams
 from common.scene.params import PerceptionParams, VlmParams, VlmStubParams
 from common.world.params import WorldParams
+
+
+class SupervisorParams(BaseModel):
+    """Start-up look-around and progress watchdog of the planner
+    (``services/planner/supervisor.py``)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    #: Turn in place this much before the first plan [rad] (0: no look-around).
+    lookaround_rad: float = Field(default=2 * math.pi, ge=0.0, le=4 * math.pi)
+    #: The look-around ends after this long at most [s] (a base that cannot turn).
+    lookaround_timeout_s: float = Field(default=15.0, gt=0.0)
+    #: Moving this far from the last progress point is progress [m].
+    progress_m: float = Field(default=0.5, gt=0.0)
+    #: No progress for this long [s] is being stuck.
+    stuck_s: float = Field(default=15.0, gt=0.0)
+    #: A stuck goal bans waypoints within this distance [m] of it ...
+    ban_radius_m: float = Field(default=0.6, ge=0.0)
+    #: ... for this long [s].
+    ban_s: float = Field(default=60.0, ge=0.0)
+    #: Recoveries without progress in between before giving up.
+    max_recoveries: int = Field(default=3, ge=1)
 
 
 class PlannerParams(BaseModel):
@@ -35,6 +58,7 @@ class PlannerParams(BaseModel):
     #: Paths keep this much clearance [m] beyond the robot radius: the path follower
     #: cuts corners, and the map's walls are a few centimetres thick.
     clearance_margin_m: float = 0.12
+    supervisor: SupervisorParams = SupervisorParams()
 
 
 class ClockParams(BaseModel):

@@ -72,6 +72,7 @@ class MissionService:
         self.frontiers_remain: bool | None = None
         #: Consecutive plans with nothing to do (no frontier, no reachable target).
         self.idle_plans = 0
+        self.plan_note = ""
         self.initial_spec = spec
         state_dir = settings.mission.state_dir
         self.state_path = Path(state_dir) / f"mission_{r}.json" if state_dir else None
@@ -184,14 +185,20 @@ class MissionService:
             self.frontiers_remain = not plan.exploration_done
             idle = plan.exploration_done and not plan.waypoints
             self.idle_plans = self.idle_plans + 1 if idle else 0
+            self.plan_note = plan.note
         if self.pose is not None:
             self.monitor.step(self.pose.x_m, self.pose.y_m, self.objects, ctx.dt_s, ctx.stamp_s)
         if self.frontiers_remain is not None and self.monitor.check_infeasible(
             (o.category for o in self.objects), self.frontiers_remain
         ):
             log.info("mission infeasible: no frontier left and no way to finish it")
+        reason = (
+            f"the planner {self.plan_note}"
+            if self.plan_note.startswith("gave up")
+            else "explored everything; the objects it still needs are mapped but cannot be reached"
+        )
         if self.idle_plans >= self.settings.mission.stuck_plans and self.monitor.declare_infeasible(
-            "explored everything; the objects it still needs are mapped but cannot be reached"
+            reason
         ):
             log.info("mission infeasible: explored, and what it needs cannot be reached")
         model = self.monitor.model

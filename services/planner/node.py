@@ -37,6 +37,7 @@ from services.planner.geometry import PlanningGeometry
 from services.planner.strategies.base import Strategy, Waypoint
 from services.planner.strategies.coexplore import CoExplore
 from services.planner.strategies.frontier_then_target import FrontierThenTarget
+from services.planner.supervisor import Supervisor
 from services.planner.world_model import MissionView, PlanningInputs
 
 STRATEGIES: dict[str, type[FrontierThenTarget] | type[CoExplore]] = {
@@ -72,7 +73,11 @@ class PlannerService:
         self.state: MissionState | None = None
         self.goal_id = 0
         self.goal_xy: tuple[float, float] | None = None
+        self.goal_dwell_s = 0.0
         self.last_detail = ""
+        self.supervisor = Supervisor(settings.planner.supervisor)
+        #: Turn [rad] of the look-around or recovery under way (0: none).
+        self.turning_rad = 0.0
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
@@ -120,6 +125,13 @@ class PlannerService:
         if self.state is not None and self.state.status != "running":
             self._publish_goal(ctx, None, stop=True)
             return
+        now = ctx.stamp_s
+        sup = self.supervisor
+        mission = self._mission_view()
+        if sup.looking_around(self.pose.yaw_rad, now):
+            self._publish_plan(ctx, mission, (), exploration_done=False, note="looking around")
+            self._publish_turn(ctx, sup.params.lookaround_rad)
+            return
         inputs = PlanningInputs(
             pose=self.pose,
             cells=cells,
@@ -128,18 +140,62 @@ class PlannerService:
             objects=self.scene.objects if self.scene else (),
             rooms=self.scene.rooms if self.scene else (),
             related=dict(self.scene.related) if self.scene else {},
-            mission=self._mission_view(),
+            mission=mission,
         )
         robot_xy = (self.pose.x_m, self.pose.y_m)
         geometry = PlanningGeometry(cells, self.grid.info, robot_xy, self.settings)
         decision = self.strategy.decide(inputs, geometry, self.settings)
-        self.last_detail = "; ".join(decision.notes)
+        notes = list(decision.notes)
+        exploration_done = not any(w.kind == "frontier" for w in decision.waypoints)
+        if sup.gave_up:
+            self.last_detail = f"gave up: {sup.gave_up}"
+            self._publish_plan(ctx, mission, (), exploration_done=True, note=self.last_detail)
+            self._publish_goal(ctx, None, stop=True)
+            return
+        self._publish_plan(ctx, mission, decision.waypoints, exploration_done)
+        if now < sup.recovering_until_s:
+            self._publish_turn(ctx, self.turning_rad)
+            return
+        chosen: tuple[Waypoint, np.ndarray] | None = None
+        for waypoint in decision.waypoints:
+            if sup.is_banned(waypoint.x_m, waypoint.y_m, now):
+                ctx.counters["banned_waypoints"] += 1
+                continue
+            path = geometry.path_to(waypoint.x_m, waypoint.y_m, decision.forbidden)
+            if path is not None:
+                chosen = (waypoint, path)
+                break
+            ctx.counters["unreachable_waypoints"] += 1
+        goal_xy = (chosen[0].x_m, chosen[0].y_m) if chosen else None
+        dwell = chosen[0].dwell_s if chosen else 0.0
+        dfa_state = mission.state if mission is not None else None
+        if sup.watch(robot_xy, now, dfa_state, goal_xy, dwell):
+            ctx.counters["recoveries"] += 1
+            notes.append(f"no progress: banned {chosen[0].label if chosen else 'nothing'}")
+            base = self.settings.world.base
+            self.turning_rad = 2 * np.pi
+            sup.recovering_until_s = now + self.turning_rad / base.w_max_radps + 2.0
+            self._publish_turn(ctx, self.turning_rad, new=True)
+        elif chosen is not None:
+            self._publish_goal(ctx, chosen[0], path=chosen[1])
+        else:
+            self._publish_goal(ctx, None, stop=True)
+        self.last_detail = "; ".join(notes)
+
+    def _publish_plan(
+        self,
+        ctx: TickContext,
+        mission: MissionView | None,
+        waypoints: Sequence[Waypoint],
+        exploration_done: bool,
+        note: str = "",
+    ) -> None:
         key = keys.plan(self.robot)
         ctx.publish(
             key,
             Plan(
                 header=ctx.header(key),
-                dfa_state=inputs.mission.state if inputs.mission else -1,
+                dfa_state=mission.state if mission else -1,
                 waypoints=tuple(
                     PlanWaypoint(
                         kind=w.kind,
@@ -149,18 +205,31 @@ class PlannerService:
                         cost=w.cost,
                         label=w.label,
                     )
-                    for w in decision.waypoints
+                    for w in waypoints
                 ),
-                exploration_done=not any(w.kind == "frontier" for w in decision.waypoints),
+                exploration_done=exploration_done,
+                note=note,
             ),
         )
-        for waypoint in decision.waypoints:
-            path = geometry.path_to(waypoint.x_m, waypoint.y_m, decision.forbidden)
-            if path is not None:
-                self._publish_goal(ctx, waypoint, path=path)
-                return
-            ctx.counters["unreachable_waypoints"] += 1
-        self._publish_goal(ctx, None, stop=True)
+
+    def _publish_turn(self, ctx: TickContext, turn_rad: float, new: bool = False) -> None:
+        """Turn in place at the current spot (look-around, recovery)."""
+        assert self.pose is not None
+        xy = (self.pose.x_m, self.pose.y_m)
+        if new or self.goal_xy is None or self.goal_dwell_s != -turn_rad:
+            self.goal_id += 1
+        self.goal_xy, self.goal_dwell_s = xy, -turn_rad  # marks the turn goal as current
+        key = keys.nav_goal(self.robot)
+        ctx.publish(
+            key,
+            NavGoal(
+                header=ctx.header(key),
+                goal_id=self.goal_id,
+                goal=Pose2D(x_m=xy[0], y_m=xy[1], yaw_rad=0.0),
+                path_xy_m=NDArray.from_array(np.zeros((0, 2))),
+                turn_rad=turn_rad,
+            ),
+        )
 
     def _publish_goal(
         self,
@@ -176,10 +245,12 @@ class PlannerService:
         if (
             self.goal_xy is None
             or stop
+            or self.goal_dwell_s < 0  # a turn was the current goal
             or np.hypot(xy[0] - self.goal_xy[0], xy[1] - self.goal_xy[1]) > SAME_GOAL_M
         ):
             self.goal_id += 1
         self.goal_xy = None if stop else xy
+        self.goal_dwell_s = waypoint.dwell_s if waypoint is not None else 0.0
         key = keys.nav_goal(self.robot)
         ctx.publish(
             key,

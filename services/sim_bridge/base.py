@@ -32,7 +32,7 @@ from common.msgs import Pose2D
 from common.world.house import House
 from common.world.params import BaseParams
 
-BaseStatus = Literal["idle", "following", "dwelling", "done", "blocked", "stopped"]
+BaseStatus = Literal["idle", "turning", "following", "dwelling", "done", "blocked", "stopped"]
 
 _SUBSTEP_S = 0.02
 #: A contact ends when the robot is this much farther than its radius from obstacles.
@@ -52,6 +52,8 @@ class BaseGoal:
     dwell_s: float = 0.0
     stop: bool = False
     goal_id: int = 0
+    #: first turn in place by this angle [rad] (counter-clockwise positive)
+    turn_rad: float = 0.0
 
     def same_as(self, other: BaseGoal | None) -> bool:
         return (
@@ -59,6 +61,7 @@ class BaseGoal:
             and self.goal_id == other.goal_id
             and self.stop == other.stop
             and self.dwell_s == other.dwell_s
+            and self.turn_rad == other.turn_rad
             and self.path_xy_m.shape == other.path_xy_m.shape
             and bool(np.array_equal(self.path_xy_m, other.path_xy_m))
         )
@@ -89,6 +92,8 @@ class _Follow:
     blocked_s: float = 0.0
     dwell_elapsed_s: float = 0.0
     status: BaseStatus = "following"
+    #: what is left of the turn in place [rad] (its sign is the direction)
+    turn_left_rad: float = 0.0
 
 
 @dataclass
@@ -139,7 +144,10 @@ class DiffDriveBase:
         steps = np.hypot(*np.diff(path, axis=0).T) if path.shape[0] > 1 else np.zeros(0)
         tail = np.concatenate([np.cumsum(steps[::-1])[::-1], [0.0]])
         status: BaseStatus = "stopped" if goal.stop or path.shape[0] == 0 else "following"
-        self._follow = _Follow(goal=goal, path=path, tail_m=tail, status=status)
+        turn = 0.0 if goal.stop else goal.turn_rad
+        if abs(turn) > 1e-9:
+            status = "turning"
+        self._follow = _Follow(goal=goal, path=path, tail_m=tail, status=status, turn_left_rad=turn)
         if path.shape[0] > 1:
             # Start from the segment nearest the robot (a new path need not start at it).
             self._follow.progress = self._nearest_segment(path, 0, path.shape[0] - 1)[0]
@@ -165,6 +173,13 @@ class DiffDriveBase:
         if follow is None or follow.status in ("stopped", "blocked", "done", "idle"):
             return 0.0, 0.0
         p = self.params
+        if follow.status == "turning":
+            left = abs(follow.turn_left_rad)
+            if left > 1e-6:
+                # Slow down to end the turn on its angle: w <= sqrt(2 alpha |left|).
+                w = min(p.w_max_radps, math.sqrt(2.0 * p.alpha_max_radps2 * left), left / h_s)
+                return 0.0, math.copysign(w, follow.turn_left_rad)
+            follow.status = "following"
         path = follow.path
         goal_x, goal_y = float(path[-1, 0]), float(path[-1, 1])
         dist_goal = math.hypot(goal_x - self.x_m, goal_y - self.y_m)
@@ -275,3 +290,9 @@ class DiffDriveBase:
             self.x_m, self.y_m = nx, ny
         self.yaw_rad = wrap_angle(self.yaw_rad + w * h_s)
         self.v_mps, self.w_radps = v, w
+        follow = self._follow
+        if follow is not None and follow.status == "turning" and w != 0.0:
+            turned = w * h_s
+            if turned * follow.turn_left_rad > 0:
+                left = follow.turn_left_rad - turned
+                follow.turn_left_rad = 0.0 if left * follow.turn_left_rad <= 0 else left

@@ -24,7 +24,13 @@ def goal_from_msg(msg: NavGoal) -> BaseGoal:
     path = np.asarray(msg.path_xy_m.to_array(), dtype=np.float64).reshape(-1, 2)
     if path.shape[0] == 0 and not msg.stop:
         path = np.array([[msg.goal.x_m, msg.goal.y_m]], dtype=np.float64)
-    return BaseGoal(path_xy_m=path, dwell_s=msg.dwell_s, stop=msg.stop, goal_id=msg.goal_id)
+    return BaseGoal(
+        path_xy_m=path,
+        dwell_s=msg.dwell_s,
+        stop=msg.stop,
+        goal_id=msg.goal_id,
+        turn_rad=msg.turn_rad,
+    )
 
 
 class Simulator:

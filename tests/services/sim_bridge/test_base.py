@@ -230,3 +230,20 @@ def test_new_goal_starts_from_the_nearest_part_of_its_path() -> None:
     _run(base, BaseGoal(path, goal_id=1), 20.0)
     assert base.status == "done"
     assert base.distance_m < 3.3  # from x = 6 to x = 9, not back to x = 1
+
+
+def test_a_turn_in_place_turns_the_angle_then_follows_the_path() -> None:
+    house = two_room_house()
+    x, y = house.start.x_m, house.start.y_m
+    base = DiffDriveBase(house=house, params=BaseParams(), x_m=x, y_m=y, yaw_rad=0.3)
+    goal = BaseGoal(path_xy_m=np.array([[x, y]]), turn_rad=2 * math.pi, goal_id=1)
+    turned, last = 0.0, base.yaw_rad
+    for _ in range(100):
+        base.step(0.1, goal)
+        turned += (base.yaw_rad - last + math.pi) % (2 * math.pi) - math.pi
+        last = base.yaw_rad
+        if base.status == "done":
+            break
+    assert base.status == "done"
+    assert turned == pytest.approx(2 * math.pi, abs=0.05)
+    assert (base.x_m, base.y_m) == (x, y)  # in place

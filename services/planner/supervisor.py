@@ -1,0 +1,114 @@
+"""What the planner does where the paper is silent: start-up and lack of progress.
+
+The paper's planner (§IV-D) re-solves eq. 10 at 2 Hz and executes the first waypoint; it
+says nothing about a robot that starts facing a wall (its 110° lidar sees one frontier,
+at its own spot) or one that stops making progress (a goal it cannot reach in practice,
+a dwell the monitor does not credit). A robot must not stand still until the time runs
+out, and must not give up before it has looked around. So, as a navigation stack's
+behaviour tree would:
+
+- **Look around first.** Before the first plan, the robot turns once in place
+  (``lookaround_rad``, a full turn by default): the lidar and the camera then cover its
+  surroundings, and no plan (hence no infeasibility verdict) is made before.
+- **Watch progress.** Progress is the robot moving ``progress_m`` away from where it was,
+  or the mission state changing. A stay at a waypoint counts as progress for the
+  waypoint's dwell plus ``stuck_s``. With no progress for ``stuck_s`` the goal is
+  *banned* (waypoints within ``ban_radius_m`` of it are skipped for ``ban_s``), the robot
+  turns in place (a recovery that also lets perception look again), and planning goes on.
+- **Give up for a reason.** After ``max_recoveries`` recoveries with no progress in
+  between, the planner reports that it gave up (the plan says why; the mission service
+  declares the mission infeasible with that reason).
+
+Pure: the node feeds it poses and times [s]; distances in metres, angles in radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from common.settings import SupervisorParams
+
+
+@dataclass
+class Supervisor:
+    """The state of the look-around and the watchdog of one episode."""
+
+    params: SupervisorParams
+    #: Angle turned so far in the look-around [rad]; None before it started.
+    turned_rad: float | None = None
+    lookaround_started_s: float = 0.0
+    lookaround_done: bool = False
+    last_yaw_rad: float = 0.0
+    anchor_xy: tuple[float, float] | None = None
+    anchor_s: float = 0.0
+    anchor_state: int | None = None
+    #: When the robot last made progress [s].
+    progress_s: float = 0.0
+    recoveries: int = 0
+    #: (x, y, until [s]) of banned goals.
+    banned: list[tuple[float, float, float]] = field(default_factory=list)
+    gave_up: str = ""
+    #: A recovery turn is under way until this time [s].
+    recovering_until_s: float = -1.0
+
+    def looking_around(self, yaw_rad: float, now_s: float) -> bool:
+        """Whether the start-up look-around is still going on (call once per cycle)."""
+        if self.lookaround_done:
+            return False
+        p = self.params
+        if self.turned_rad is None:
+            self.turned_rad, self.lookaround_started_s, self.last_yaw_rad = 0.0, now_s, yaw_rad
+        else:
+            delta = (yaw_rad - self.last_yaw_rad + math.pi) % (2 * math.pi) - math.pi
+            self.turned_rad += abs(delta)
+            self.last_yaw_rad = yaw_rad
+        if (
+            p.lookaround_rad <= 0.0
+            or self.turned_rad >= p.lookaround_rad - 0.05
+            or now_s - self.lookaround_started_s >= p.lookaround_timeout_s
+        ):
+            self.lookaround_done = True
+        return not self.lookaround_done
+
+    def is_banned(self, x_m: float, y_m: float, now_s: float) -> bool:
+        self.banned = [b for b in self.banned if b[2] > now_s]
+        r = self.params.ban_radius_m
+        return any(math.hypot(x_m - bx, y_m - by) < r for bx, by, _ in self.banned)
+
+    def watch(
+        self,
+        xy: tuple[float, float],
+        now_s: float,
+        dfa_state: int | None,
+        goal_xy: tuple[float, float] | None,
+        goal_dwell_s: float,
+    ) -> bool:
+        """Update with this cycle's pose and goal; True when a recovery starts now (the
+        goal is banned; the node turns the robot in place)."""
+        p = self.params
+        if self.gave_up:
+            return False
+        moved = self.anchor_xy is None or math.dist(xy, self.anchor_xy) >= p.progress_m
+        if moved or dfa_state != self.anchor_state:
+            self.anchor_xy, self.anchor_s, self.anchor_state = xy, now_s, dfa_state
+            self.progress_s = now_s
+            self.recoveries = 0
+            return False
+        if now_s < self.recovering_until_s:
+            return False
+        allowance = p.stuck_s
+        if goal_xy is not None and math.dist(xy, goal_xy) < p.progress_m:
+            allowance += goal_dwell_s  # dwelling there is what it should be doing
+        if now_s - self.anchor_s < allowance:
+            return False
+        self.recoveries += 1
+        if goal_xy is not None:
+            self.banned.append((goal_xy[0], goal_xy[1], now_s + p.ban_s))
+        if self.recoveries > p.max_recoveries:
+            self.gave_up = (
+                f"no progress since {self.progress_s:.1f} s after {p.max_recoveries} recoveries"
+            )
+            return False
+        self.anchor_s = now_s  # give the recovery its own allowance
+        return True
