@@ -512,7 +512,14 @@ def run_spec(spec: EpisodeSpec, pictures_dir: str | None = None) -> EpisodeRecor
 
 
 def _worker(args: tuple[EpisodeSpec, str | None]) -> EpisodeRecord:
-    return run_spec(*args)
+    spec, pictures = args
+    try:
+        return run_spec(spec, pictures)
+    except Exception as exc:  # one broken episode must not lose the others
+        reason = f"the episode raised {type(exc).__name__}: {exc}"
+        return EpisodeRecord(
+            spec, "aborted", None, ("aborted",), None, 0.0, 0.0, 0.0, 0.0, "", reason, 0.0, 0
+        )
 
 
 def run_all(
@@ -528,7 +535,7 @@ def run_all(
     if jobs <= 1:
         try:
             for i, spec in enumerate(specs):
-                done[i] = run_spec(spec, pictures_dir)
+                done[i] = _worker((spec, pictures_dir))
                 if on_done:
                     on_done(done[i], len(done), len(specs))
         except KeyboardInterrupt:

@@ -14,6 +14,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+from common.polygon import convex_hull
+
 
 @dataclass(frozen=True)
 class Observation:
@@ -23,6 +25,8 @@ class Observation:
     x_m: float
     y_m: float
     confidence: float
+    #: Points of the object's visible surface [m] (``projection.surface_points``).
+    surface: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -36,6 +40,8 @@ class Prototype:
     confidence: float
     times_seen: int = 1
     room_id: int | None = None
+    #: The footprint estimate: convex hull of the surface points seen [m].
+    footprint: tuple[tuple[float, float], ...] = ()
 
 
 def nearest_same_category(
@@ -54,23 +60,42 @@ def nearest_same_category(
     return best
 
 
+def footprint_of(
+    points: Sequence[tuple[float, float]], x_m: float, y_m: float, max_radius_m: float
+) -> tuple[tuple[float, float], ...]:
+    """The convex hull of the points within ``max_radius_m`` of (x, y) (outliers, such as a
+    same-category detection merged from 2 m away, do not stretch the footprint)."""
+    near = [p for p in points if math.hypot(p[0] - x_m, p[1] - y_m) <= max_radius_m]
+    return convex_hull(near)
+
+
 def fuse(
-    prototypes: Sequence[Prototype], obs: Observation, merge_radius_m: float, next_id: int
+    prototypes: Sequence[Prototype],
+    obs: Observation,
+    merge_radius_m: float,
+    next_id: int,
+    footprint_max_radius_m: float = 1.5,
 ) -> tuple[tuple[Prototype, ...], int]:
     """The prototypes after ``obs`` and the id of the prototype it went to (``next_id``
-    when it started a new one)."""
+    when it started a new one). The footprint grows with the observation's surface."""
     index = nearest_same_category(prototypes, obs, merge_radius_m)
     if index is None:
-        new = Prototype(next_id, obs.category, obs.x_m, obs.y_m, obs.confidence)
+        footprint = footprint_of(obs.surface, obs.x_m, obs.y_m, footprint_max_radius_m)
+        new = Prototype(
+            next_id, obs.category, obs.x_m, obs.y_m, obs.confidence, footprint=footprint
+        )
         return (*prototypes, new), next_id
     proto = prototypes[index]
     n = proto.times_seen
+    x_m = (proto.x_m * n + obs.x_m) / (n + 1)
+    y_m = (proto.y_m * n + obs.y_m) / (n + 1)
     merged = replace(
         proto,
-        x_m=(proto.x_m * n + obs.x_m) / (n + 1),
-        y_m=(proto.y_m * n + obs.y_m) / (n + 1),
+        x_m=x_m,
+        y_m=y_m,
         confidence=max(proto.confidence, obs.confidence),
         times_seen=n + 1,
+        footprint=footprint_of((*proto.footprint, *obs.surface), x_m, y_m, footprint_max_radius_m),
     )
     out = list(prototypes)
     out[index] = merged

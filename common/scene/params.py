@@ -47,6 +47,15 @@ class PerceptionParams(BaseModel):
     #: Fraction of the box (centred, per side) whose depth values are used: the median of
     #: the inner part of a box is less often the wall behind a thin object.
     depth_box_inner_fraction: float = Field(default=1.0, gt=0, le=1)
+    #: The object's footprint estimate (§III "proximity of the associated object"): the
+    #: box is sampled at this many columns across its inner ``footprint_inner_fraction``;
+    #: a column whose depth is within ``footprint_depth_tolerance_m`` of the box's depth
+    #: gives a surface point; a prototype's footprint is the convex hull of its surface
+    #: points within ``footprint_max_radius_m`` of its position.
+    footprint_columns: int = Field(default=7, ge=1)
+    footprint_inner_fraction: float = Field(default=0.8, gt=0, le=1)
+    footprint_depth_tolerance_m: float = Field(default=0.5, gt=0)
+    footprint_max_radius_m: float = Field(default=1.5, gt=0)
     #: ProcTHOR placement annotations whose object types are the canonical vocabulary
     #: labels are matched to; empty: the copy in common/world/data/, else shared data.
     vocabulary_path: str = ""

@@ -66,3 +66,34 @@ def project_box(
     right_m = depth_m * (u - intrinsics.cx_px) / intrinsics.fx_px
     c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
     return (pose.x_m + depth_m * c + right_m * s, pose.y_m + depth_m * s - right_m * c)
+
+
+def surface_points(
+    depth_m: npt.NDArray[np.floating],
+    box_px: Box,
+    intrinsics: CameraIntrinsics,
+    pose: Pose2D,
+    box_depth: float,
+    columns: int,
+    inner_fraction: float,
+    tolerance_m: float,
+    min_m: float = 0.1,
+    max_m: float = 10.0,
+) -> tuple[tuple[float, float], ...]:
+    """Map-frame points [m] of the object's visible surface: at ``columns`` columns across
+    the inner part of the box, the median depth of the column within the box, kept when
+    it is within ``tolerance_m`` of the box's depth (not the wall behind, not an
+    occluder in front). The hull of such points over the views is the footprint estimate."""
+    x0, _, x1, _ = box_px
+    cx, hw = (x0 + x1) / 2.0, (x1 - x0) * inner_fraction / 2.0
+    us = [cx] if columns == 1 else list(np.linspace(cx - hw, cx + hw, columns))
+    step = (2.0 * hw / (columns - 1)) if columns > 1 else (x1 - x0)
+    out: list[tuple[float, float]] = []
+    for u in us:
+        strip: Box = (u - step / 2.0, box_px[1], u + step / 2.0, box_px[3])
+        z = box_depth_m(depth_m, strip, intrinsics, min_m, max_m)
+        if z is None or abs(z - box_depth) > tolerance_m:
+            continue
+        col: Box = (u, box_px[1], u, box_px[3])
+        out.append(project_box(col, z, intrinsics, pose))
+    return tuple(out)

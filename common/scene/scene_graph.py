@@ -22,7 +22,7 @@ from common.scene.detections import FrameAnalysis
 from common.scene.fusion import Observation, Prototype, fuse
 from common.scene.labels import ROOM_TYPES, LabelMatcher, match_room_type
 from common.scene.params import PerceptionParams
-from common.scene.projection import box_depth_m, project_box
+from common.scene.projection import box_depth_m, project_box, surface_points
 from common.scene.rooms import RoomCluster, RoomSample, add_sample, room_of
 
 #: Room types that are not an answer (the VLM could not tell).
@@ -102,9 +102,25 @@ class SceneGraphBuilder:
             category = self.matcher.canonical(det.label)
             if not category:
                 continue
-            obs = Observation(category, x_m, y_m, det.confidence)
+            surface = surface_points(
+                depth_m,
+                det.box_px,
+                intrinsics,
+                pose,
+                z,
+                p.footprint_columns,
+                p.footprint_inner_fraction,
+                p.footprint_depth_tolerance_m,
+                p.depth_min_m,
+                p.depth_max_m,
+            )
+            obs = Observation(category, x_m, y_m, det.confidence, surface or ((x_m, y_m),))
             self.prototypes, used = fuse(
-                self.prototypes, obs, p.merge_radius_m, self._next_object_id
+                self.prototypes,
+                obs,
+                p.merge_radius_m,
+                self._next_object_id,
+                p.footprint_max_radius_m,
             )
             if used == self._next_object_id:
                 self._next_object_id += 1
@@ -156,6 +172,7 @@ class SceneGraphBuilder:
                 confidence=min(1.0, max(0.0, o.confidence)),
                 times_seen=o.times_seen,
                 room_id=o.room_id,
+                footprint_xy_m=tuple((round(x, 3), round(y, 3)) for x, y in o.footprint),
             )
             for o in self.prototypes
         )

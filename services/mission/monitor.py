@@ -1,7 +1,8 @@
 """Mission monitoring (paper §IV-B and §V "Mission monitoring"): q_{k+1} = δ(q_k, σ_k).
 
 Propositions ℓ^λ_τ: atom ``x`` on category λ with dwell τ is true at step k when the
-robot has stayed within r_visit (0.75 m) of one or more instances of λ without
+robot has stayed within r_visit (0.75 m) of one or more instances of λ (of the footprint
+when the object carries one: a bed is visited from beside it) without
 interruption for at least τ seconds. The stay is timed from the first step found in
 range (it starts at 0 s and grows by ``dt_s`` per step in range); leaving range resets
 it. τ = 0 makes the atom true on entry, which is how constraints such as ``G !sofa``
@@ -33,12 +34,15 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
+import numpy as np
+
 from common.ltlf.analysis import INF, blocking_states, distance_to_accept
 from common.ltlf.compiler import compile_ltlf
 from common.ltlf.dfa import Dfa, StateId, step
 from common.ltlf.mission_file import atom_dwell_s, mission_formula, one_object_symbols
 from common.ltlf.params import MissionParams
 from common.msgs import DfaTransition, Header, MissionSpec, MissionState
+from common.polygon import polygon_distances
 
 MonitorStatus = Literal["running", "accepted", "violated", "infeasible"]
 #: Slack on dwell comparisons [s]: 50 steps of 0.1 s add up to 4.999999999999998 s.
@@ -61,11 +65,20 @@ class Proposition:
 
 @dataclass(frozen=True)
 class SceneObject:
-    """An object instance the monitor may see: its category and map position [m]."""
+    """An object instance the monitor may see: its category, map position [m] and, when
+    known, its footprint polygon [m] (the distance is then to the footprint)."""
 
     category: str
     x_m: float
     y_m: float
+    footprint: tuple[tuple[float, float], ...] = ()
+
+    def distance_to(self, x_m: float, y_m: float) -> float:
+        """Planar distance [m] from (x, y) to the object (its footprint when known)."""
+        if self.footprint:
+            point = np.array([[x_m, y_m]], dtype=np.float64)
+            return float(polygon_distances(point, self.footprint)[0])
+        return math.hypot(self.x_m - x_m, self.y_m - y_m)
 
 
 @dataclass(frozen=True)
@@ -175,7 +188,7 @@ class MissionModel:
             if (
                 category in wanted
                 and category not in near
-                and math.hypot(obj.x_m - x_m, obj.y_m - y_m) <= self.r_visit_m
+                and obj.distance_to(x_m, y_m) <= self.r_visit_m
             ):
                 near.add(category)
         return near

@@ -179,7 +179,9 @@ class MissionService:
             self.pose = latest.pose
         scene = ctx.latest(keys.scene_graph(self.robot))
         if isinstance(scene, SceneGraph):
-            self.objects = [SceneObject(o.category, o.x_m, o.y_m) for o in scene.objects]
+            self.objects = [
+                SceneObject(o.category, o.x_m, o.y_m, o.footprint_xy_m) for o in scene.objects
+            ]
         plan = ctx.latest(keys.plan(self.robot))
         if isinstance(plan, Plan):
             self.frontiers_remain = not plan.exploration_done

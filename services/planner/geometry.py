@@ -13,6 +13,7 @@ import numpy.typing as npt
 
 from common.grid.geometric_map import GeometricMap, distance_step, distances_from, plan_path
 from common.msgs import GridInfo
+from common.polygon import polygon_distances
 from common.settings import Settings
 from services.planner.strategies.base import Circle
 
@@ -67,6 +68,37 @@ class PlanningGeometry:
         if d[best] > within_m:
             return None
         return (float(xs[best]), float(ys[best]))
+
+    def approach_footprint(
+        self, footprint: Sequence[tuple[float, float]], within_m: float
+    ) -> tuple[float, float] | None:
+        """A reachable cell within ``within_m`` of the footprint polygon [m]: close to the
+        footprint and, among such, close to the robot (cost d_footprint + d_robot / 4);
+        None if there is none."""
+        info = self.info
+        res = info.resolution_m
+        pts = np.asarray(footprint, dtype=np.float64).reshape(-1, 2)
+        c0 = max(0, math.floor((pts[:, 0].min() - within_m - info.origin_x_m) / res))
+        c1 = min(info.cols, math.ceil((pts[:, 0].max() + within_m - info.origin_x_m) / res) + 1)
+        r0 = max(0, math.floor((pts[:, 1].min() - within_m - info.origin_y_m) / res))
+        r1 = min(info.rows, math.ceil((pts[:, 1].max() + within_m - info.origin_y_m) / res) + 1)
+        if r1 <= r0 or c1 <= c0:
+            return None
+        rr, cc = np.nonzero(self.reachable[r0:r1, c0:c1])
+        if rr.size == 0:
+            return None
+        xy = np.stack(
+            [info.origin_x_m + (cc + c0 + 0.5) * res, info.origin_y_m + (rr + r0 + 0.5) * res],
+            axis=1,
+        )
+        d_fp = polygon_distances(xy, footprint)
+        ok = d_fp <= within_m
+        if not ok.any():
+            return None
+        xy, d_fp = xy[ok], d_fp[ok]
+        d_robot = np.hypot(xy[:, 0] - self.robot_xy_m[0], xy[:, 1] - self.robot_xy_m[1])
+        best = int(np.argmin(d_fp + 0.25 * d_robot))
+        return (float(xy[best, 0]), float(xy[best, 1]))
 
     @cached_property
     def reachable(self) -> npt.NDArray[np.bool_]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -59,6 +60,12 @@ class Geometry(Protocol):
         self, points_xy_m: npt.NDArray[np.float64]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """(d(p_k, w_j) for each point, d(w_i, w_j) for each pair) [m], inf: unreachable."""
+        ...
+
+    def approach_footprint(
+        self, footprint: Sequence[tuple[float, float]], within_m: float
+    ) -> tuple[float, float] | None:
+        """A navigable point within ``within_m`` of a footprint polygon; None if none."""
         ...
 
 
@@ -123,8 +130,35 @@ APPROACH_FRACTION = 0.8
 def target_spot(
     geometry: Geometry, obj: ObjectNode, settings: Settings
 ) -> tuple[float, float] | None:
-    """Where the robot stands to be within r_visit of ``obj`` (paper §IV-C, W_m): the
-    reachable spot nearest to the object within APPROACH_FRACTION r_visit; None if none.
+    """Where the robot stands to be within r_visit of ``obj`` (paper §IV-C, W_m): a
+    reachable spot within APPROACH_FRACTION r_visit of the object's estimated footprint
+    (of its position when it has none), the distance the monitor measures; None if none.
     Every strategy places its mission waypoints with this one function."""
-    r_visit = settings.mission.r_visit_m
-    return geometry.approach_point(obj.x_m, obj.y_m, APPROACH_FRACTION * r_visit)
+    within = APPROACH_FRACTION * settings.mission.r_visit_m
+    if obj.footprint_xy_m:
+        return geometry.approach_footprint(obj.footprint_xy_m, within)
+    return geometry.approach_point(obj.x_m, obj.y_m, within)
+
+
+#: Spacing [m] of the discs along a forbidden object's footprint outline.
+FORBIDDEN_DISC_SPACING_M = 0.3
+
+
+def forbidden_discs(obj: ObjectNode, radius_m: float) -> tuple[Circle, ...]:
+    """Discs whose union covers every point within ``radius_m`` of the object's estimated
+    footprint (its outline sampled every FORBIDDEN_DISC_SPACING_M, the radius grown to
+    cover the gaps between discs), or one disc at its position when it has none. Paths
+    avoid them (paper §IV-D: forbidden objects are obstacles)."""
+    pts = list(obj.footprint_xy_m)
+    if not pts:
+        return ((obj.x_m, obj.y_m, radius_m),)
+    step = FORBIDDEN_DISC_SPACING_M
+    grown = math.hypot(radius_m, step / 2.0)
+    discs: list[Circle] = [(obj.x_m, obj.y_m, grown)]
+    ring = [*pts, pts[0]] if len(pts) > 1 else pts
+    for (ax, ay), (bx, by) in itertools.pairwise(ring):
+        n = max(1, math.ceil(math.hypot(bx - ax, by - ay) / step))
+        discs += [(ax + (bx - ax) * i / n, ay + (by - ay) * i / n, grown) for i in range(n)]
+    if len(pts) == 1:
+        discs.append((pts[0][0], pts[0][1], grown))
+    return tuple(discs)

@@ -51,6 +51,7 @@ from services.planner.strategies.base import (
     Geometry,
     PlanDecision,
     Waypoint,
+    forbidden_discs,
     inside,
     standing_spots,
     target_spot,
@@ -220,7 +221,7 @@ class CoExplore:
             pending -= mapped
             for obj in inputs.objects:
                 if obj.category in banned:
-                    forbidden.append((obj.x_m, obj.y_m, r_visit + FORBIDDEN_MARGIN_M))
+                    forbidden.extend(forbidden_discs(obj, r_visit + FORBIDDEN_MARGIN_M))
             for category, successors in advancing.items():
                 v_m = min(values.value[s] for s in successors)
                 atoms = [a for a in dfa.atoms if mission.category(a) == category]

@@ -21,6 +21,7 @@ from services.planner.strategies.base import (
     Geometry,
     PlanDecision,
     Waypoint,
+    forbidden_discs,
     inside,
     standing_spots,
     target_spot,
@@ -64,7 +65,7 @@ class FrontierThenTarget:
             banned_categories = {mission.category(a) for a in forbidden_atoms(dfa, q)}
             for obj in inputs.objects:
                 if obj.category in banned_categories:
-                    forbidden.append((obj.x_m, obj.y_m, r_visit + FORBIDDEN_MARGIN_M))
+                    forbidden.extend(forbidden_discs(obj, r_visit + FORBIDDEN_MARGIN_M))
             for atom in advancing:
                 category = mission.category(atom)
                 for obj in inputs.objects:

@@ -1,0 +1,76 @@
+"""Reach by footprint: a bed in a corner is visited from beside its long side, where the
+robot can stand within r_visit of the footprint although not of the centre."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from common.msgs import GridInfo, ObjectNode
+from common.polygon import polygon_distances
+from common.settings import Settings
+from services.mission.monitor import SceneObject
+from services.planner.geometry import PlanningGeometry
+from services.planner.strategies.base import APPROACH_FRACTION, forbidden_discs, target_spot
+
+SETTINGS = Settings()
+RES = 0.05
+#: A 2 m x 1.6 m bed in the corner of a 4 m x 4 m room (x, y in [0.5, 4.5]).
+BED = ((0.5, 2.9), (2.5, 2.9), (2.5, 4.5), (0.5, 4.5))
+
+
+def corner_room() -> tuple[np.ndarray, GridInfo]:
+    rows = cols = 100
+    cells = np.full((rows, cols), -1, np.int8)
+    cells[10:90, 10:90] = 0
+    cells[9:91, 9] = cells[9:91, 90] = 100
+    cells[9, 9:91] = cells[90, 9:91] = 100
+    cells[58:90, 10:50] = 100  # the bed's cells, as the lidar maps them
+    return cells, GridInfo(resolution_m=RES, origin_x_m=0.0, origin_y_m=0.0, rows=rows, cols=cols)
+
+
+def bed(footprint: tuple[tuple[float, float], ...] = BED) -> ObjectNode:
+    return ObjectNode(
+        object_id=1,
+        category="bed",
+        x_m=1.5,
+        y_m=3.7,
+        confidence=0.9,
+        times_seen=4,
+        footprint_xy_m=footprint,
+    )
+
+
+def test_a_bed_in_a_corner_is_reached_beside_its_long_side() -> None:
+    cells, info = corner_room()
+    geometry = PlanningGeometry(cells, info, (3.5, 1.0), SETTINGS)
+    within = APPROACH_FRACTION * SETTINGS.mission.r_visit_m
+    # Its centre is 1.2 m and more from every spot the robot can stand on ...
+    assert geometry.approach_point(1.5, 3.7, within) is None
+    # ... but beside the footprint there is room.
+    spot = target_spot(geometry, bed(), SETTINGS)
+    assert spot is not None
+    d = float(polygon_distances(np.array([spot]), BED)[0])
+    assert d <= within
+    assert geometry.path_to(*spot) is not None
+    # The monitor measures the same distance: standing there, the bed is "near".
+    near = SceneObject("bed", 1.5, 3.7, BED).distance_to(*spot)
+    assert near <= SETTINGS.mission.r_visit_m
+
+
+def test_without_a_footprint_the_centre_is_used() -> None:
+    cells, info = corner_room()
+    geometry = PlanningGeometry(cells, info, (3.5, 1.0), SETTINGS)
+    assert target_spot(geometry, bed(()), SETTINGS) is None
+
+
+def test_forbidden_discs_cover_the_range_of_the_footprint() -> None:
+    discs = forbidden_discs(bed(), 1.0)
+    probe = np.array([[x, y] for x in np.arange(-1, 5, 0.1) for y in np.arange(1, 6, 0.1)])
+    in_range = polygon_distances(probe, BED) <= 1.0
+    covered = np.zeros(len(probe), dtype=bool)
+    for cx, cy, r in discs:
+        covered |= np.hypot(probe[:, 0] - cx, probe[:, 1] - cy) <= r
+    assert covered[in_range].all()
+    # ... and not much more: nothing beyond 1.05 m of the footprint.
+    far = polygon_distances(probe, BED) > 1.05
+    assert not (covered & far).any()
