@@ -55,9 +55,13 @@ class PlannerParams(BaseModel):
     lambda_penalty: float = 50.0
     gamma_m: float = 4.0
     cluster_radius_m: float = 2.0
-    #: Paths keep this much clearance [m] beyond the robot radius: the path follower
-    #: cuts corners, and the map's walls are a few centimetres thick.
+    #: One robot model (``grid.robot_radius_m``, equal to ``world.base.radius_m``): routes
+    #: keep this much clearance [m] beyond the robot radius where they can (the path
+    #: follower cuts corners) ...
     clearance_margin_m: float = 0.12
+    #: ... and at least this much [m] through narrow passages: a 0.18 m robot then passes
+    #: the gaps the houses' 0.2 m agent walks (0.4 m).
+    min_clearance_margin_m: float = 0.02
     supervisor: SupervisorParams = SupervisorParams()
 
 

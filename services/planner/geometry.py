@@ -11,7 +11,14 @@ from functools import cached_property
 import numpy as np
 import numpy.typing as npt
 
-from common.grid.geometric_map import GeometricMap, distance_step, distances_from, plan_path
+from common.grid.geometric_map import (
+    GeometricMap,
+    distance_step,
+    distances_from,
+    plan_path,
+    plan_route_on,
+)
+from common.grid.paths import Route
 from common.msgs import GridInfo
 from common.polygon import polygon_distances
 from common.settings import Settings
@@ -29,12 +36,16 @@ class PlanningGeometry:
         robot_xy_m: tuple[float, float],
         settings: Settings,
     ) -> None:
-        grid = settings.grid.model_copy(
-            update={
-                "robot_radius_m": settings.grid.robot_radius_m + settings.planner.clearance_margin_m
-            }
+        radius = settings.grid.robot_radius_m
+        tight = settings.grid.model_copy(
+            update={"robot_radius_m": radius + settings.planner.min_clearance_margin_m}
         )
-        self.gmap = GeometricMap(cells, info, grid)
+        comfortable = settings.grid.model_copy(
+            update={"robot_radius_m": radius + settings.planner.clearance_margin_m}
+        )
+        #: Where the robot can go at all (reachability, spots, distances).
+        self.gmap = GeometricMap(cells, info, tight)
+        self._comfortable_params = comfortable
         self.info = info
         self.robot_xy_m = robot_xy_m
 
@@ -105,9 +116,19 @@ class PlanningGeometry:
         """Navigable cells of the robot's component (computed once per stage)."""
         return self.gmap.reachable(self.robot_xy_m)
 
+    @cached_property
+    def comfortable(self) -> GeometricMap:
+        """The map inflated by the comfortable clearance (built on the first route)."""
+        return GeometricMap(self.gmap.cells, self.info, self._comfortable_params)
+
     def path_to(
         self, x_m: float, y_m: float, forbidden: Sequence[Circle] = ()
     ) -> npt.NDArray[np.float64] | None:
         """The route (N, 2) [m] from the robot to (x, y) outside the ``forbidden`` discs,
-        or None when unreachable."""
-        return plan_path(self.gmap, self.robot_xy_m, (x_m, y_m), forbidden)
+        or None when unreachable: with the comfortable clearance when it reaches the goal
+        itself (within one cell), else through the narrow passages the robot still fits."""
+        goal = (x_m, y_m)
+        route = plan_route_on(self.comfortable, self.robot_xy_m, goal, forbidden)
+        if isinstance(route, Route) and math.dist(route.goal_xy_m, goal) <= self.info.resolution_m:
+            return route.path_xy_m
+        return plan_path(self.gmap, self.robot_xy_m, goal, forbidden)
