@@ -128,6 +128,24 @@ class EpisodeSpec:
             .replace(",", "_")
         )
 
+    def up_command(self) -> str:
+        """The ``coexplore up`` command that runs this episode through all services."""
+        env = dict(self.env)
+        parts = [
+            "coexplore up",
+            f"--mission {self.mission}",
+            f"--placeholders '{self.placeholder_text()}'",
+            f"--house {self.house}",
+            f"--seed {self.seed}",
+            f"--strategy {self.strategy}",
+            f"--start={self.start[0]},{self.start[1]},{self.start[2]}",
+            f"--max-sim-time {self.max_sim_time_s:g}",
+        ]
+        if "COEXPLORE_WORLD__HOUSE_SEED" in env:
+            parts.append(f"--house-seed {env.pop('COEXPLORE_WORLD__HOUSE_SEED')}")
+        prefix = " ".join(f"{k}={v}" for k, v in env.items())
+        return (prefix + " " if prefix else "") + " ".join(parts)
+
     def placeholder_text(self) -> str:
         return ",".join(f"{k}={v}" for k, v in self.placeholders)
 
@@ -575,6 +593,14 @@ class Progress:
     def __call__(self, record: EpisodeRecord, done: int, total: int) -> None:
         self.successes += 1 if record.gt_satisfied else 0
         if not self.enabled:
+            # Not a terminal (a log): one line per episode instead of a bar.
+            truth = {True: "GT ok", False: "GT fail", None: "no GT"}[record.gt_satisfied]
+            print(
+                f"[{done}/{total}] {record.spec.key}: {record.outcome} {truth} "
+                f"{','.join(record.causes)} ({record.sim_time_s:.0f} s sim, "
+                f"{record.wall_time_s:.0f} s wall)",
+                flush=True,
+            )
             return
         elapsed = time.monotonic() - self.started
         eta = elapsed / done * (total - done) if done else 0.0

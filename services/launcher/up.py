@@ -16,6 +16,7 @@ import argparse
 import asyncio
 import contextlib
 import ctypes
+import math
 import os
 import signal
 import sys
@@ -120,12 +121,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--vlm-port", type=int, default=8901, help="port of the VLM stub")
     parser.add_argument("--robot", default="robot1", help="robot id (key prefix)")
+    from services.planner.node import STRATEGIES
+
     parser.add_argument(
         "--strategy",
-        choices=("frontier_then_target", "coexplore"),
+        choices=sorted(STRATEGIES),
         default="frontier_then_target",
-        help="planner strategy: nearest frontier until a target is known (default), or the "
-        "paper's joint plan over exploration and mission waypoints (eqs. 5-10)",
+        help="planner strategy: frontier_then_target (nearest frontier until a target is "
+        "known, the default), coexplore (the paper's joint plan over exploration and mission "
+        "waypoints, eqs. 5-10), or a baseline of the paper's Table I",
+    )
+    parser.add_argument(
+        "--start",
+        default="",
+        metavar="X,Y,YAW",
+        help="the robot's start pose [m, m, rad] instead of the house's (as benchmark episodes)",
+    )
+    parser.add_argument(
+        "--house-seed",
+        type=int,
+        default=None,
+        help="seed of a generated house when it differs from --seed",
     )
     parser.add_argument(
         "--compose",
@@ -208,6 +224,10 @@ class Launcher:
                 "PYTHONUNBUFFERED": "1",
             }
         )
+        if a.start:
+            env["COEXPLORE_WORLD__START"] = "[" + a.start + "]"
+        if a.house_seed is not None:
+            env["COEXPLORE_WORLD__HOUSE_SEED"] = str(a.house_seed)
         return env
 
     def check_inputs(self) -> None:
@@ -224,6 +244,13 @@ class Launcher:
         house = str(self.args.house)
         if house not in ("two_room", "generated") and not Path(house).is_file():
             raise ValueError(f"--house {house}: not two_room, generated or a house JSON file")
+        if self.args.start:
+            try:
+                values = [float(v) for v in self.args.start.split(",")]
+            except ValueError:
+                values = []
+            if len(values) != 3 or not all(math.isfinite(v) for v in values):
+                raise ValueError(f"--start {self.args.start}: expected X,Y,YAW (three numbers)")
 
     def selected(self, specs: dict[str, ServiceSpec]) -> list[str]:
         names = list(specs)
@@ -242,7 +269,7 @@ class Launcher:
     def settings_for_checks(self, env: dict[str, str]) -> Settings:
         return Settings(
             robot_id=self.args.robot,
-            bus=BusParams(connect=(env["COEXPLORE_ROUTER"],), connect_timeout_s=2.0),
+            bus=BusParams(connect=(env["COEXPLORE_ROUTER"],), connect_timeout_s=15.0),
             vlm=Settings().vlm.model_copy(update={"url": env["COEXPLORE_VLM_URL"]}),
         )
 
