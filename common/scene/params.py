@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 #: How the server's model writes box coordinates.
 #: ``"pixels"``: absolute pixels of the image as the server resized it (Qwen2.5-VL, whose
@@ -105,6 +105,19 @@ class VlmParams(BaseModel):
     max_related: int = Field(default=8, ge=1)
 
 
+#: The error profiles of the VLM stub: values that differ from the field defaults.
+VLM_STUB_PROFILES: dict[str, dict[str, float]] = {
+    "calibrated": {},
+    "harsh": {
+        "false_positive_rate": 0.4,
+        "near_category_rate": 0.04,
+        "false_conf_alpha": 3.0,
+        "false_conf_beta": 3.0,
+        "room_confusion_rate": 0.1,
+    },
+}
+
+
 class VlmStubParams(BaseModel):
     """The stub server's seeded error model (services/vlm_stub).
 
@@ -114,6 +127,21 @@ class VlmStubParams(BaseModel):
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
+
+    #: The error profile: ``calibrated`` (the default; hallucination and confusion rates
+    #: of the order published for 7B-class open VLMs, see
+    #: ``services/vlm_stub/error_model.py``) or ``harsh`` (about 2.5x the hallucinations,
+    #: twice the look-alike confusions). A field given explicitly overrides the profile.
+    profile: Literal["calibrated", "harsh"] = "calibrated"
+
+    @model_validator(mode="before")
+    @classmethod
+    def _profile_defaults(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        profile = data.get("profile", "calibrated")
+        preset = VLM_STUB_PROFILES.get(str(profile), {})
+        return {**preset, **data}
 
     host: str = "127.0.0.1"
     port: int = Field(default=8901, ge=0, le=65535)
@@ -141,21 +169,21 @@ class VlmStubParams(BaseModel):
     # confidences: Beta-distributed, true detections high, false ones lower
     true_conf_alpha: float = Field(default=8.0, gt=0)
     true_conf_beta: float = Field(default=2.0, gt=0)
-    false_conf_alpha: float = Field(default=3.0, gt=0)
-    false_conf_beta: float = Field(default=3.0, gt=0)
+    false_conf_alpha: float = Field(default=2.5, gt=0)
+    false_conf_beta: float = Field(default=3.5, gt=0)
     #: True detections lose this much confidence per metre beyond ``detect_near_m``.
     conf_distance_drop_per_m: float = Field(default=0.03, ge=0)
 
     #: Mean number of hallucinated objects per frame (Poisson), drawn from the room prior.
-    false_positive_rate: float = Field(default=0.4, ge=0)
+    false_positive_rate: float = Field(default=0.15, ge=0)
     #: Probability that a true detection is named by a synonym ("couch" for sofa).
     synonym_rate: float = Field(default=0.25, ge=0, le=1)
     #: Probability that a true detection is named as a near category (armchair for sofa).
-    near_category_rate: float = Field(default=0.04, ge=0, le=1)
+    near_category_rate: float = Field(default=0.02, ge=0, le=1)
     #: Box jitter: each edge moves by N(0, sigma * box size).
     box_jitter_frac: float = Field(default=0.05, ge=0)
     #: Probability of answering a wrong room type.
-    room_confusion_rate: float = Field(default=0.1, ge=0, le=1)
+    room_confusion_rate: float = Field(default=0.08, ge=0, le=1)
     #: Probability of wrapping the JSON in a markdown fence when no schema is requested.
     fence_without_schema: float = Field(default=1.0, ge=0, le=1)
 

@@ -6,7 +6,17 @@ and detections a mid-size open VLM would plausibly return. Every random choice c
 the generator passed in, which the server seeds with ``seed`` and a hash of the request,
 so a repeated request (a lockstep replay) gets the same answer.
 
-The model and its defaults (:class:`common.scene.params.VlmStubParams`):
+The model and its defaults (:class:`common.scene.params.VlmStubParams`), the
+``calibrated`` profile. Its hallucination and confusion rates are of the order published
+for 7B-class open VLMs (Qwen-VL, LLaVA-1.5, InstructBLIP): on POPE (Li et al., EMNLP
+2023) they answer "yes" to absent objects some 5-15 % of the time (precision about 0.9,
+recall 0.8-0.9), and in free description CHAIR_i (Rohrbach et al., EMNLP 2018) puts the
+share of named objects that are not in the image at about 5-10 %. Here that is 0.15
+hallucinations per keyframe against some 2-4 true detections, of which about 15 % pass
+the 0.65 threshold (confidence ~ Beta(2.5, 3.5)), and 2 % of true detections named as a
+look-alike. These are literature orders of magnitude, not measurements of one model; the
+``harsh`` profile (``COEXPLORE_VLM_STUB__PROFILE=harsh``: 0.4 hallucinations per frame,
+Beta(3, 3) confidences, 4 % look-alikes, 10 % room confusions) is kept to test robustness.
 
 - **Misses** grow with distance and occlusion: an instance is reported with probability
   ``p_detect_near * exp(-max(0, d - detect_near_m) / detect_scale_m) * v**occlusion_exponent``
@@ -17,16 +27,16 @@ The model and its defaults (:class:`common.scene.params.VlmStubParams`):
 - **Confidence** differs for true and false detections, so the 0.65 threshold of the paper
   matters: true ones ~ Beta(8, 2) (mean 0.8, 20 % below 0.65), lowered by
   ``conf_distance_drop_per_m`` (0.03) per metre beyond ``detect_near_m``; hallucinations
-  ~ Beta(3, 3) (mean 0.5, about 24 % above 0.65).
-- **False positives** typical of the room: Poisson(``false_positive_rate`` = 0.4) draws per
+  ~ Beta(2.5, 3.5) (mean 0.42, about 15 % above 0.65).
+- **False positives** typical of the room: Poisson(``false_positive_rate`` = 0.15) draws per
   frame (a draw naming a category truly in view is dropped), categories drawn from
   ProcTHOR's object-room prior of the true room (common objects twice as often as
   occasional ones, small objects at half weight), boxes at random.
 - **Names**: a true detection is called by a synonym with ``synonym_rate`` (0.25; "couch",
   "tv", "refrigerator", "washer"), as a look-alike category with ``near_category_rate``
-  (0.04; an arm chair for a sofa, confidently, as real confusions are).
+  (0.02; an arm chair for a sofa, confidently, as real confusions are).
 - **Boxes** jitter: each edge moves by N(0, ``box_jitter_frac`` (0.05) x box size).
-- **Room type** wrong with ``room_confusion_rate`` (0.1), uniformly among the others.
+- **Room type** wrong with ``room_confusion_rate`` (0.08), uniformly among the others.
 - **Latency** ~ N(``latency_mean_s``, ``latency_std_s``) clipped at 0, default 0.
 """
 

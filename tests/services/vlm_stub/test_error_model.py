@@ -71,7 +71,7 @@ def test_barely_visible_or_tiny_instances_are_never_reported() -> None:
 
 
 def test_confidence_of_true_detections_is_higher_than_of_false_ones() -> None:
-    params = VlmStubParams(false_positive_rate=2.0)
+    params = VlmStubParams(profile="harsh", false_positive_rate=2.0)
     answers = _answers(FrameTruth("kitchen", (_sofa(1.0),)), params, 1500)
     true_c = [d.confidence for a in answers for d in a.detections if d.instance_id is not None]
     false_c = [d.confidence for a in answers for d in a.detections if d.instance_id is None]
@@ -95,7 +95,7 @@ def test_false_positives_per_frame_and_typical_of_the_room() -> None:
 
 
 def test_synonym_and_near_category_rates() -> None:
-    params = VlmStubParams(false_positive_rate=0.0, p_detect_near=1.0)
+    params = VlmStubParams(profile="harsh", false_positive_rate=0.0, p_detect_near=1.0)
     answers = _answers(FrameTruth("living room", (_sofa(1.0),)), params)
     labels = [d.label for a in answers for d in a.detections]
     assert len(labels) == N
@@ -107,7 +107,7 @@ def test_synonym_and_near_category_rates() -> None:
 
 
 def test_room_confusion_rate() -> None:
-    params = VlmStubParams(synonym_rate=0.0)
+    params = VlmStubParams(profile="harsh", synonym_rate=0.0)
     answers = _answers(FrameTruth("bedroom", ()), params)
     wrong = sum(1 for a in answers if a.room_type != "bedroom")
     _rate(wrong, N, 0.1)
@@ -128,3 +128,12 @@ def test_latency_default_zero_and_drawn_when_set() -> None:
     draws = [latency_s(params, request_rng(0, bytes([i]))) for i in range(200)]
     assert np.mean(draws) == pytest.approx(0.5, abs=0.03)
     assert min(draws) >= 0.0
+
+
+def test_the_harsh_profile_hallucinates_more_and_fields_still_override_it() -> None:
+    from common.scene.params import VlmStubParams
+
+    calibrated, harsh = VlmStubParams(), VlmStubParams(profile="harsh")
+    assert harsh.false_positive_rate > 2 * calibrated.false_positive_rate
+    assert harsh.near_category_rate > calibrated.near_category_rate
+    assert VlmStubParams(profile="harsh", false_positive_rate=0.0).false_positive_rate == 0.0
