@@ -5,7 +5,9 @@ robot has stayed within r_visit (0.75 m) of one or more instances of λ (of the 
 when the object carries one: a bed is visited from beside it) without
 interruption for at least τ seconds. The stay is timed from the first step found in
 range (it starts at 0 s and grows by ``dt_s`` per step in range); leaving range resets
-it. τ = 0 makes the atom true on entry, which is how constraints such as ``G !sofa``
+it; a dwell τ > 0 is credited after τ + ``dwell_margin_s`` (1 s: the stay must also
+last τ at the true object, whose range the robot enters a little later than the
+estimate's). τ = 0 makes the atom true on entry, which is how constraints such as ``G !sofa``
 are violated at once. τ comes from :func:`common.ltlf.mission_file.atom_dwell_s`: the
 file's ``dwell_s``, else τ_visit (5 s) if the atom occurs positively in the formula's
 negation normal form, else 0 (it only occurs negated).
@@ -150,8 +152,13 @@ class MissionModel:
         formula = mission_formula(spec)
         dfa = compile_ltlf(formula, tuple(spec.atoms))
         dwell = atom_dwell_s(spec, params.tau_visit_s)
+        margin = params.dwell_margin_s
         props = {
-            atom: Proposition(atom, normalise_category(a.object), dwell[atom])
+            atom: Proposition(
+                atom,
+                normalise_category(a.object),
+                dwell[atom] + margin if dwell[atom] > 0 else 0.0,
+            )
             for atom, a in spec.atoms.items()
         }
         return cls(

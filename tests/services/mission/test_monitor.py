@@ -11,7 +11,8 @@ from common.msgs import AtomSpec, Header, MissionSpec
 from services.mission.monitor import MissionModel, MissionMonitor, MonitorState, SceneObject
 
 DT = 0.1
-PARAMS = MissionParams()
+#: The paper's monitor exactly (no margin on the dwell), as these tests pin τ.
+PARAMS = MissionParams(dwell_margin_s=0.0)
 FRIDGE = SceneObject("fridge", 0.0, 0.0)
 BED = SceneObject("bed", 10.0, 0.0)
 SOFA = SceneObject("sofa", 5.0, 3.0)
@@ -140,3 +141,20 @@ def test_no_step_no_verdict() -> None:
     assert mon.state.status == "running"
     mon.step(0.0, 0.0, HOUSE, DT, 0.1)
     assert mon.state.status == "accepted"
+
+
+def test_a_dwell_is_credited_after_its_margin_and_a_constraint_at_once() -> None:
+    spec = MissionSpec(
+        name="m",
+        formula="F a & G !s",
+        atoms={"a": AtomSpec(object="bed", dwell_s=5.0), "s": AtomSpec(object="sofa")},
+    )
+    monitor = MissionMonitor.from_spec(spec, MissionParams(dwell_margin_s=1.0))
+    bed = [("bed", 0.0, 0.0)]
+    for k in range(60):  # 5.9 s in range
+        state = monitor.step(0.1, 0.0, bed, 0.1, 0.1 * k)
+    assert state.status == "running"
+    state = monitor.step(0.1, 0.0, bed, 0.1, 6.0)  # 6.0 s = tau + margin
+    assert state.status == "accepted"
+    sofa = MissionMonitor.from_spec(spec, MissionParams(dwell_margin_s=1.0))
+    assert sofa.step(0.0, 0.0, [("sofa", 0.2, 0.0)], 0.1, 0.0).status == "violated"

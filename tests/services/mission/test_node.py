@@ -96,7 +96,8 @@ def dfas(out: list[tuple[str, Message]]) -> list[DfaMsg]:
 
 def settings(tmp_path: Path | None = None) -> Settings:
     state_dir = str(tmp_path) if tmp_path is not None else None
-    return Settings(robot_id=ROBOT, mission=MissionParams(state_dir=state_dir))
+    # The paper's dwell exactly (no margin): these tests pin the atoms' timing.
+    return Settings(robot_id=ROBOT, mission=MissionParams(state_dir=state_dir, dwell_margin_s=0.0))
 
 
 async def test_publishes_dfa_once_and_state_every_tick() -> None:
