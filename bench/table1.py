@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import shlex
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -148,8 +149,13 @@ def _set_name(houses: str) -> str:
     return "generated" if houses == "generated" else Path(houses).name or "houses"
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt  # SIGTERM ends the run like Ctrl-C: keep what finished
+
+
 def main_for(kind: TableKind, argv: Sequence[str]) -> int:
     args = parser(kind).parse_args(list(argv))
+    signal.signal(signal.SIGTERM, _interrupt)
     command = "coexplore bench " + " ".join(shlex.quote(a) for a in [kind.name, *argv])
     out_root = Path(args.out) if args.out else REPO / "docs" / "results" / kind.name
     summary: dict[str, Any] = {"command": command, "versions": versions(), "sets": {}}
