@@ -100,7 +100,7 @@ services:
 
   planner:
     <<: *service
-    command: ["python", "-m", "services.planner", "--strategy", "${COEXPLORE_STRATEGY:-frontier_then_target}"]
+    command: ["python", "-m", "services.planner", "--strategy", "${COEXPLORE_STRATEGY:-frontier_then_target}", "--house", "${COEXPLORE_HOUSE:-two_room}"]
     depends_on:
       router:
         condition: service_healthy

@@ -15,10 +15,11 @@ from common.grid.geometric_map import (
     GeometricMap,
     distance_step,
     distances_from,
+    pairwise_distances,
     plan_path,
     plan_route_on,
 )
-from common.grid.paths import Route
+from common.grid.paths import Route, allowed_mask
 from common.msgs import GridInfo
 from common.polygon import polygon_distances
 from common.settings import Settings
@@ -56,6 +57,18 @@ class PlanningGeometry:
         self, points_xy_m: npt.NDArray[np.float64]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         step = distance_step(self.gmap, self.robot_xy_m, points_xy_m)
+        return step.robot_row, step.pairwise
+
+    def distance_step_avoiding(
+        self, points_xy_m: npt.NDArray[np.float64], forbidden: Sequence[Circle]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """:meth:`distance_step` on the free space outside the ``forbidden`` discs: the
+        lengths of the paths :meth:`path_to` would take with the same discs."""
+        if not forbidden:
+            return self.distance_step(points_xy_m)
+        step = distance_step(
+            _AvoidingMap(self.gmap, forbidden, self.robot_xy_m), self.robot_xy_m, points_xy_m
+        )
         return step.robot_row, step.pairwise
 
     def approach_point(self, x_m: float, y_m: float, within_m: float) -> tuple[float, float] | None:
@@ -132,3 +145,28 @@ class PlanningGeometry:
         if isinstance(route, Route) and math.dist(route.goal_xy_m, goal) <= self.info.resolution_m:
             return route.path_xy_m
         return plan_path(self.gmap, self.robot_xy_m, goal, forbidden)
+
+
+class _AvoidingMap(GeometricMap):
+    """A :class:`GeometricMap` whose navigable space leaves out forbidden discs; a robot
+    standing inside one may leave it (as :func:`common.grid.geometric_map.plan_route_on`
+    lets it)."""
+
+    def __init__(
+        self, base: GeometricMap, forbidden: Sequence[Circle], robot_xy_m: tuple[float, float]
+    ) -> None:
+        super().__init__(base.cells, base.info, base.params)
+        self._base = base
+        self._forbidden = tuple(forbidden)
+        self._escape_m = base.escape_m
+        for x_m, y_m, r_m in self._forbidden:
+            if math.hypot(robot_xy_m[0] - x_m, robot_xy_m[1] - y_m) <= r_m:
+                self._escape_m = max(self._escape_m, r_m + base.escape_m)
+
+    @cached_property
+    def nav(self) -> npt.NDArray[np.bool_]:
+        return allowed_mask(self._base.nav, self.info, self._forbidden)
+
+    @property
+    def escape_m(self) -> float:
+        return self._escape_m

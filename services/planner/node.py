@@ -10,7 +10,8 @@ its progress along it.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from functools import partial
 
 import numpy as np
 
@@ -33,16 +34,30 @@ from common.msgs import (
     SceneGraph,
 )
 from common.settings import Settings
+from common.world.load import load_house
 from services.planner.geometry import PlanningGeometry
 from services.planner.strategies.base import Strategy, Waypoint
 from services.planner.strategies.coexplore import CoExplore
 from services.planner.strategies.frontier_then_target import FrontierThenTarget
+from services.planner.strategies.fuel import FuelP
+from services.planner.strategies.greedy_st import GreedySt
+from services.planner.strategies.known_map import KnownMap, Oracle
+from services.planner.strategies.percep_ltl import PercepLtl
+from services.planner.strategies.vlfm import VlfmP
 from services.planner.supervisor import Supervisor
 from services.planner.world_model import MissionView, PlanningInputs
 
-STRATEGIES: dict[str, type[FrontierThenTarget] | type[CoExplore]] = {
+#: The strategies (paper §VI "Baselines"); a factory with ``needs_oracle`` is given the
+#: ground-truth house (:class:`Oracle`), and no other is.
+STRATEGIES: dict[str, Callable[..., Strategy]] = {
     "frontier_then_target": FrontierThenTarget,
     "coexplore": CoExplore,
+    "coexplore_no_hints": partial(CoExplore, hints=False),
+    "known_map": KnownMap,
+    "fuel_p": FuelP,
+    "vlfm_p": VlfmP,
+    "greedy_st": GreedySt,
+    "percep_ltl": PercepLtl,
 }
 #: A new goal within this distance [m] of the current one is the same goal.
 SAME_GOAL_M = 0.3
@@ -143,10 +158,18 @@ class PlannerService:
             mission=mission,
         )
         robot_xy = (self.pose.x_m, self.pose.y_m)
-        geometry = PlanningGeometry(cells, self.grid.info, robot_xy, self.settings)
+        # An oracle strategy knows the house: it plans and navigates on the true map, and
+        # it has explored everything it needs only when it has nothing left to do.
+        oracle: Oracle | None = getattr(self.strategy, "oracle", None)
+        known = (oracle.cells, oracle.info) if oracle is not None else (cells, self.grid.info)
+        geometry = PlanningGeometry(*known, robot_xy, self.settings)
         decision = self.strategy.decide(inputs, geometry, self.settings)
         notes = list(decision.notes)
-        exploration_done = not any(w.kind == "frontier" for w in decision.waypoints)
+        exploration_done = (
+            not decision.waypoints
+            if oracle is not None
+            else not any(w.kind == "frontier" for w in decision.waypoints)
+        )
         if sup.gave_up:
             self.last_detail = f"gave up: {sup.gave_up}"
             self._publish_plan(ctx, mission, (), exploration_done=True, note=self.last_detail)
@@ -274,7 +297,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="frontier_then_target",
         help="planning strategy",
     )
+    parser.add_argument(
+        "--house",
+        default="two_room",
+        help="the house the simulator runs (read only by a strategy given the ground truth)",
+    )
 
 
 def build(settings: Settings, args: argparse.Namespace) -> PlannerService:
-    return PlannerService(settings, STRATEGIES[args.strategy]())
+    factory = STRATEGIES[args.strategy]
+    if getattr(factory, "needs_oracle", False):
+        house = load_house(getattr(args, "house", "two_room"), settings.seed)
+        return PlannerService(
+            settings, factory(Oracle.from_house(house, settings.mission.r_visit_m))
+        )
+    return PlannerService(settings, factory())

@@ -159,7 +159,9 @@ class CoExplore:
 
     name = "coexplore"
 
-    def __init__(self) -> None:
+    def __init__(self, hints: bool = True) -> None:
+        #: False: no semantic waypoints (the "No hints" ablation, paper Table II).
+        self.hints = hints
         self.visited: list[tuple[float, float]] = []
         self.frontiers = FrontierMemory(DORMANT_RADIUS_M)
         self._values_key: tuple[Dfa, frozenset[str]] | None = None
@@ -244,7 +246,8 @@ class CoExplore:
                             dwell,
                         )
                     )
-        candidates += self._semantic(inputs, geometry, pending, forbidden, settings)
+        if self.hints:
+            candidates += self._semantic(inputs, geometry, pending, forbidden, settings)
         spots = self.frontiers.fresh(standing_spots(inputs.frontiers_xy_m, geometry), robot)
         candidates += [Waypoint("frontier", x, y, p.v_g, 0.0, "frontier") for x, y in spots]
         if not candidates:
@@ -279,7 +282,7 @@ class CoExplore:
             sites: list[tuple[WaypointKind, float, float, float, str]] = []
             for cluster in cluster_objects(members, p.cluster_radius_m):
                 cx, cy = centroid(cluster)
-                value = min(p.n_ref, sum(o.confidence for o in cluster)) / p.n_ref
+                value = p.v_s_max * min(p.n_ref, sum(o.confidence for o in cluster)) / p.n_ref
                 label = f"{len(cluster)} objects related to {category}"
                 sites.append(("semantic_object", cx, cy, value, label))
             for room in inputs.rooms:

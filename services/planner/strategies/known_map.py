@@ -1,0 +1,173 @@
+"""Known map (paper §VI "Baselines"; Kloetzer & Belta 2009): the mission planned offline
+on the ground-truth scene graph, the reference every other method is read against.
+
+Source: Kloetzer & Belta 2009 (the paper's reference ``kloetzer2009automatic``): the
+cheapest run of the product of the specification automaton with a known abstraction of
+the workspace, planned before the robot moves.
+
+Adapted to our LTLf missions and stack (:mod:`.tour`): the abstraction is the true object
+instances of the mission's categories with their true footprints, distances are geodesic
+on the true occupancy grid with the forbidden discs of each automaton state avoided, and
+dwell times are part of the cost. The true house is the strategy's :class:`Oracle`, an
+explicit input only this strategy gets (the planner node builds it from the house the
+simulator runs); no other strategy sees the ground truth.
+
+Execution goes through the same monitor as every method, which runs on the *estimated*
+scene graph, so the robot cannot be credited for an object perception has not seen:
+
+* the planner's geometry for this strategy is the true map (the robot knows the house),
+  so every leg of the tour has a path from the start;
+* the tour is planned once per automaton state (offline, from where the robot is when
+  the state changes); its first visit is executed;
+* the visit's waypoint is the spot next to the true object; once perception has an
+  instance of that category within MATCH_RADIUS_M of it, the waypoint moves to the spot
+  next to that estimate, since it is the estimate the monitor measures r_visit to;
+* until then the robot stands at the true object looking at it: a robot that stands
+  still takes no keyframes, so after LOOK_AFTER_S there it circles the object through
+  spots at LOOK_ANGLES_RAD around it, each a new view, until perception has seen it;
+* forbidden discs surround the true and the perceived instances of the banned
+  categories, so that neither the judge (true footprints) nor the monitor (estimates)
+  sees an avoided object entered.
+
+With perfect perception this reaches every feasible mission at the cost of the true
+tour; what it loses beyond that is perception's, not planning's. A mission with no tour
+on the true scene graph is reported infeasible (an empty plan) and not attempted.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from common.msgs import GridInfo, ObjectNode
+from common.settings import Settings
+from common.world.house import House
+from services.planner.strategies.base import Geometry, PlanDecision, Waypoint, inside, target_spot
+from services.planner.strategies.exploration import forbidden_discs
+from services.planner.strategies.tour import TourCache, tour_decision
+from services.planner.world_model import PlanningInputs
+
+#: An estimated instance this close [m] to the planned true one is that object.
+MATCH_RADIUS_M = 1.5
+#: Standing at an unseen target this long [s] past its dwell, look from another side.
+LOOK_AFTER_S = 3.0
+#: Directions [rad] around the object of the successive looking spots.
+LOOK_ANGLES_RAD = tuple(k * math.pi / 2 for k in range(4))
+#: The robot is at its waypoint within this distance [m].
+AT_SPOT_M = 0.3
+
+
+@dataclass(frozen=True)
+class Oracle:
+    """The ground truth the Known-map planner is given: the true occupancy (0 free, 100
+    occupied, the int8 convention of the mapping grid) and the true objects as scene
+    graph nodes (confidence 1)."""
+
+    cells: npt.NDArray[np.int8]
+    info: GridInfo
+    objects: tuple[ObjectNode, ...]
+
+    @classmethod
+    def from_house(cls, house: House) -> Oracle:
+        cells = np.where(house.occupancy, 100, 0).astype(np.int8)
+        objects = tuple(
+            ObjectNode(
+                object_id=i,
+                category=o.category,
+                x_m=o.x_m,
+                y_m=o.y_m,
+                confidence=1.0,
+                times_seen=1,
+                room_id=o.room_id,
+            )
+            for i, o in enumerate(house.objects)
+        )
+        return cls(cells, house.grid_info, objects)
+
+
+class KnownMap:
+    """The tour on the true scene graph, executed through the estimated one."""
+
+    name = "known_map"
+    needs_oracle = True
+
+    def __init__(self, oracle: Oracle) -> None:
+        self.oracle = oracle
+        self.tours = TourCache()
+        self._waiting_ticks = 0
+        self._waiting_for: tuple[int, int] | None = None
+
+    def decide(
+        self, inputs: PlanningInputs, geometry: Geometry, settings: Settings
+    ) -> PlanDecision:
+        mission = inputs.mission
+        if mission is None:
+            return PlanDecision((), (), ("waiting for the mission",))
+        q = mission.state
+        forbidden = forbidden_discs(mission, q, (*self.oracle.objects, *inputs.objects), settings)
+        tour = self.tours.get(mission, self.oracle.objects, geometry, settings)
+        decision = tour_decision(tour, mission, forbidden, settings)
+        if tour is None or not tour.visits:
+            return decision
+        first = tour.visits[0]
+        target = first.obj
+        matched = [
+            o
+            for o in inputs.objects
+            if o.category == target.category
+            and math.hypot(o.x_m - target.x_m, o.y_m - target.y_m) <= MATCH_RADIUS_M
+        ]
+        spot: tuple[float, float] | None = first.spot
+        note = "at the true object, waiting for perception"
+        if matched:
+            seen = min(matched, key=lambda o: math.hypot(o.x_m - target.x_m, o.y_m - target.y_m))
+            there = target_spot(geometry, seen, settings)
+            if there is not None and not inside(there, forbidden):
+                spot, note = there, f"perceived as #{seen.object_id}"
+            self._waiting_ticks = 0
+        else:
+            spot = self._look(inputs, geometry, first.spot, target, first.dwell_s, q, settings)
+        if spot is None or inside(spot, forbidden):
+            spot = first.spot
+        waypoint = Waypoint(
+            "mission",
+            spot[0],
+            spot[1],
+            settings.planner.v_max,
+            first.distance_m,
+            f"{target.category}#{target.object_id}",
+            first.dwell_s,
+        )
+        return PlanDecision((waypoint, *decision.waypoints[1:]), forbidden, (*decision.notes, note))
+
+    def _look(
+        self,
+        inputs: PlanningInputs,
+        geometry: Geometry,
+        spot: tuple[float, float],
+        target: ObjectNode,
+        dwell_s: float,
+        q: int,
+        settings: Settings,
+    ) -> tuple[float, float] | None:
+        """The spot to stand at while the target is unseen: its own spot, then, after
+        LOOK_AFTER_S past the dwell there, spots around it in turn."""
+        key = (q, target.object_id)
+        if key != self._waiting_for:
+            self._waiting_for, self._waiting_ticks = key, 0
+        robot = inputs.robot_xy_m
+        near = math.hypot(robot[0] - target.x_m, robot[1] - target.y_m)
+        if near <= settings.mission.r_visit_m + AT_SPOT_M or self._waiting_ticks > 0:
+            self._waiting_ticks += 1
+        waited_s = self._waiting_ticks / settings.planner.rate_hz
+        turn = int(waited_s // (dwell_s + LOOK_AFTER_S))
+        if turn == 0:
+            return spot
+        angle = LOOK_ANGLES_RAD[(turn - 1) % len(LOOK_ANGLES_RAD)]
+        reach = settings.mission.r_visit_m
+        return geometry.approach_point(
+            target.x_m + reach * math.cos(angle), target.y_m + reach * math.sin(angle), 0.5 * reach
+        )
