@@ -62,14 +62,14 @@ class PlanningGeometry:
     def distance_step_avoiding(
         self, points_xy_m: npt.NDArray[np.float64], forbidden: Sequence[Circle]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-        """:meth:`distance_step` on the free space outside the ``forbidden`` discs: the
-        lengths of the paths :meth:`path_to` would take with the same discs."""
-        if not forbidden:
-            return self.distance_step(points_xy_m)
-        step = distance_step(
-            _AvoidingMap(self.gmap, forbidden, self.robot_xy_m), self.robot_xy_m, points_xy_m
+        """(d(p_k, w_j), d(w_i, w_j)) [m] on the free space outside the ``forbidden``
+        discs, the lengths of the paths :meth:`path_to` takes with the same discs; both
+        exact on the coarse graph (one Dijkstra per point: for the few spots of a tour)."""
+        gmap = _AvoidingMap(self.gmap, forbidden, self.robot_xy_m) if forbidden else self.gmap
+        return (
+            distances_from(gmap, self.robot_xy_m, points_xy_m),
+            pairwise_distances(gmap, points_xy_m, exact=True),
         )
-        return step.robot_row, step.pairwise
 
     def approach_point(self, x_m: float, y_m: float, within_m: float) -> tuple[float, float] | None:
         """The cell nearest to (x, y), within ``within_m``, that the robot can reach."""

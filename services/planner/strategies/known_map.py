@@ -43,9 +43,17 @@ import numpy as np
 import numpy.typing as npt
 
 from common.msgs import GridInfo, ObjectNode
+from common.polygon import polygon_distances
 from common.settings import Settings
 from common.world.house import House
-from services.planner.strategies.base import Geometry, PlanDecision, Waypoint, inside, target_spot
+from services.planner.strategies.base import (
+    APPROACH_FRACTION,
+    Geometry,
+    PlanDecision,
+    Waypoint,
+    inside,
+    target_spot,
+)
 from services.planner.strategies.exploration import forbidden_discs
 from services.planner.strategies.tour import TourCache, tour_decision
 from services.planner.world_model import PlanningInputs
@@ -54,8 +62,10 @@ from services.planner.world_model import PlanningInputs
 MATCH_RADIUS_M = 1.5
 #: Standing at an unseen target this long [s] past its dwell, look from another side.
 LOOK_AFTER_S = 3.0
-#: Directions [rad] around the object of the successive looking spots.
-LOOK_ANGLES_RAD = tuple(k * math.pi / 2 for k in range(4))
+#: Directions around the object in which looking spots are sought.
+LOOK_DIRECTIONS = 8
+#: Looking spots are at least this far apart [m].
+LOOK_APART_M = 0.4
 #: The robot is at its waypoint within this distance [m].
 AT_SPOT_M = 0.3
 
@@ -69,9 +79,12 @@ class Oracle:
     cells: npt.NDArray[np.int8]
     info: GridInfo
     objects: tuple[ObjectNode, ...]
+    #: The true footprint of each object, by ``object_id``.
+    footprints: dict[int, tuple[tuple[float, float], ...]]
+    r_visit_m: float = 0.75
 
     @classmethod
-    def from_house(cls, house: House) -> Oracle:
+    def from_house(cls, house: House, r_visit_m: float = 0.75) -> Oracle:
         cells = np.where(house.occupancy, 100, 0).astype(np.int8)
         objects = tuple(
             ObjectNode(
@@ -85,7 +98,51 @@ class Oracle:
             )
             for i, o in enumerate(house.objects)
         )
-        return cls(cells, house.grid_info, objects)
+        footprints = {i: tuple(o.footprint) for i, o in enumerate(house.objects)}
+        return cls(cells, house.grid_info, objects, footprints, r_visit_m)
+
+    def spot(self, geometry: Geometry, obj: ObjectNode) -> tuple[float, float] | None:
+        """Where the robot stands to be within APPROACH_FRACTION r_visit of the true
+        footprint of ``obj`` (the judge measures r_visit to the footprint): of the
+        reachable spots nearest to its corners, edge midpoints and centre, the one
+        nearest to the footprint, then to the centre."""
+        footprint = self.footprints.get(obj.object_id, ())
+        within = APPROACH_FRACTION * self.r_visit_m
+        samples = [(obj.x_m, obj.y_m), *footprint]
+        samples += [
+            ((a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0)
+            for a, b in zip(footprint, (*footprint[1:], *footprint[:1]), strict=True)
+        ]
+        spots = [geometry.approach_point(x, y, within) for x, y in samples]
+        found = [s for s in spots if s is not None]
+        if not found:
+            return None
+        gap = polygon_distances(np.array(found), footprint or ((obj.x_m, obj.y_m),))
+        best = min(
+            range(len(found)),
+            key=lambda k: (round(float(gap[k]), 2), math.dist(found[k], (obj.x_m, obj.y_m))),
+        )
+        return found[best] if gap[best] <= within + 1e-9 else None
+
+    def looking_spots(
+        self, geometry: Geometry, obj: ObjectNode, spot: tuple[float, float]
+    ) -> list[tuple[float, float]]:
+        """Other reachable spots within r_visit of the footprint, in LOOK_DIRECTIONS
+        around the object, at least LOOK_APART_M from ``spot`` and from each other."""
+        footprint = self.footprints.get(obj.object_id, ()) or ((obj.x_m, obj.y_m),)
+        reach = max(math.hypot(x - obj.x_m, y - obj.y_m) for x, y in footprint)
+        reach += 0.5 * self.r_visit_m
+        out: list[tuple[float, float]] = []
+        for k in range(LOOK_DIRECTIONS):
+            angle = 2.0 * math.pi * k / LOOK_DIRECTIONS
+            there = geometry.approach_point(
+                obj.x_m + reach * math.cos(angle), obj.y_m + reach * math.sin(angle), reach
+            )
+            if there is None or any(math.dist(there, p) < LOOK_APART_M for p in (spot, *out)):
+                continue
+            if polygon_distances(np.array([there]), footprint)[0] <= self.r_visit_m:
+                out.append(there)
+        return out
 
 
 class KnownMap:
@@ -108,7 +165,7 @@ class KnownMap:
             return PlanDecision((), (), ("waiting for the mission",))
         q = mission.state
         forbidden = forbidden_discs(mission, q, (*self.oracle.objects, *inputs.objects), settings)
-        tour = self.tours.get(mission, self.oracle.objects, geometry, settings)
+        tour = self.tours.get(mission, self.oracle.objects, geometry, settings, self.oracle.spot)
         decision = tour_decision(tour, mission, forbidden, settings)
         if tour is None or not tour.visits:
             return decision
@@ -153,21 +210,16 @@ class KnownMap:
         q: int,
         settings: Settings,
     ) -> tuple[float, float] | None:
-        """The spot to stand at while the target is unseen: its own spot, then, after
-        LOOK_AFTER_S past the dwell there, spots around it in turn."""
+        """The spot to stand at while the target is unseen: its own spot, then, every
+        dwell + LOOK_AFTER_S, the next of the looking spots around it."""
         key = (q, target.object_id)
         if key != self._waiting_for:
             self._waiting_for, self._waiting_ticks = key, 0
         robot = inputs.robot_xy_m
-        near = math.hypot(robot[0] - target.x_m, robot[1] - target.y_m)
-        if near <= settings.mission.r_visit_m + AT_SPOT_M or self._waiting_ticks > 0:
+        if self._waiting_ticks > 0 or math.dist(robot, spot) <= AT_SPOT_M:
             self._waiting_ticks += 1
-        waited_s = self._waiting_ticks / settings.planner.rate_hz
-        turn = int(waited_s // (dwell_s + LOOK_AFTER_S))
+        turn = int(self._waiting_ticks / settings.planner.rate_hz // (dwell_s + LOOK_AFTER_S))
         if turn == 0:
             return spot
-        angle = LOOK_ANGLES_RAD[(turn - 1) % len(LOOK_ANGLES_RAD)]
-        reach = settings.mission.r_visit_m
-        return geometry.approach_point(
-            target.x_m + reach * math.cos(angle), target.y_m + reach * math.sin(angle), 0.5 * reach
-        )
+        others = self.oracle.looking_spots(geometry, target, spot)
+        return others[(turn - 1) % len(others)] if others else spot

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -50,6 +50,9 @@ from services.planner.strategies.base import (
 from services.planner.strategies.exploration import banned_categories, forbidden_discs
 from services.planner.strategies.frontier_then_target import DWELL_MARGIN_S
 from services.planner.world_model import MissionView
+
+#: Where the robot stands to visit an object (None: nowhere reachable).
+SpotFn = Callable[[Geometry, ObjectNode], tuple[float, float] | None]
 
 
 @runtime_checkable
@@ -98,10 +101,12 @@ def plan_tour(
     objects: Sequence[ObjectNode],
     geometry: Geometry,
     settings: Settings,
+    spot_of: SpotFn | None = None,
 ) -> Tour | None:
     """The cheapest tour from the robot at q_k over ``objects`` that reaches acceptance
     (see the module docstring), or None when there is none. ``geometry`` must answer
-    distances that avoid forbidden discs (:class:`AvoidingGeometry`)."""
+    distances that avoid forbidden discs (:class:`AvoidingGeometry`); ``spot_of`` places
+    the robot next to an object (default :func:`.base.target_spot`)."""
     if not isinstance(geometry, AvoidingGeometry):
         raise TypeError("plan_tour needs distances that avoid forbidden discs")
     dfa, q0 = mission.dfa, mission.state
@@ -116,7 +121,7 @@ def plan_tour(
     relevant = [o for o in objects if o.category in categories]
     sites: list[tuple[ObjectNode, tuple[float, float]]] = []
     for obj in relevant:
-        spot = target_spot(geometry, obj, settings)
+        spot = target_spot(geometry, obj, settings) if spot_of is None else spot_of(geometry, obj)
         if spot is not None:
             sites.append((obj, spot))
     if not sites:
@@ -244,6 +249,7 @@ class TourCache:
         objects: Sequence[ObjectNode],
         geometry: Geometry,
         settings: Settings,
+        spot_of: SpotFn | None = None,
     ) -> Tour | None:
         key = (
             mission.dfa,
@@ -251,6 +257,6 @@ class TourCache:
             tuple((o.object_id, o.category, round(o.x_m, 1), round(o.y_m, 1)) for o in objects),
         )
         if key != self._key:
-            self.tour = plan_tour(mission, objects, geometry, settings)
+            self.tour = plan_tour(mission, objects, geometry, settings, spot_of)
             self._key = key
         return self.tour

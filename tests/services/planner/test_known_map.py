@@ -1,0 +1,104 @@
+"""Known map: the tour on the ground truth, which only it is given, executed through the
+estimated scene graph like every other method."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from common.msgs import Pose2D
+from common.polygon import polygon_distances
+from common.world.fixtures import two_room_house
+from services.planner import node
+from services.planner.geometry import PlanningGeometry
+from services.planner.strategies.known_map import LOOK_AFTER_S, KnownMap, Oracle
+from services.planner.world_model import PlanningInputs
+from tests.services.planner.baseline_fixtures import SETTINGS, mission, obj
+
+HOUSE = two_room_house()
+ORACLE = Oracle.from_house(HOUSE, SETTINGS.mission.r_visit_m)
+FRIDGE = next(o for o in HOUSE.objects if o.category == "fridge")
+FIND = mission("F a", {"a": "fridge"})
+
+
+def step(strategy: KnownMap, view, robot=(1.5, 1.8), seen=()):  # type: ignore[no-untyped-def]
+    """One planning stage as the node runs it for an oracle strategy: the geometry of
+    the true map, the estimated objects as perception has them."""
+    inputs = PlanningInputs(
+        pose=Pose2D(x_m=robot[0], y_m=robot[1], yaw_rad=0.0),
+        cells=np.full_like(ORACLE.cells, -1),
+        info=ORACLE.info,
+        frontiers_xy_m=np.zeros((0, 2)),
+        objects=tuple(seen),
+        mission=view,
+    )
+    geometry = PlanningGeometry(ORACLE.cells, ORACLE.info, robot, SETTINGS)
+    return strategy.decide(inputs, geometry, SETTINGS)
+
+
+def test_the_oracle_is_the_true_house() -> None:
+    assert [(o.category, o.x_m, o.y_m) for o in ORACLE.objects] == [
+        (o.category, o.x_m, o.y_m) for o in HOUSE.objects
+    ]
+    assert np.array_equal(ORACLE.cells == 100, HOUSE.occupancy)
+
+
+def test_it_heads_for_the_true_object_before_perception_has_seen_it() -> None:
+    decision = step(KnownMap(ORACLE), FIND)
+    first = decision.next
+    assert first is not None and first.kind == "mission" and first.label.startswith("fridge")
+    gap = polygon_distances(np.array([[first.x_m, first.y_m]]), FRIDGE.footprint)[0]
+    assert gap <= SETTINGS.mission.r_visit_m
+    assert first.dwell_s > 5.0
+
+
+def test_the_waypoint_moves_to_the_perceived_instance() -> None:
+    strategy = KnownMap(ORACLE)
+    seen = (obj(7, "fridge", 7.3, 0.9),)
+    first = step(strategy, FIND, seen=seen).next
+    assert first is not None
+    assert math.hypot(first.x_m - 7.3, first.y_m - 0.9) <= SETTINGS.mission.r_visit_m
+    # A hallucinated fridge elsewhere does not change the plan: the truth does.
+    ghost = (obj(8, "fridge", 1.0, 1.0),)
+    first = step(strategy, FIND, seen=ghost).next
+    assert first is not None
+    gap = polygon_distances(np.array([[first.x_m, first.y_m]]), FRIDGE.footprint)[0]
+    assert gap <= SETTINGS.mission.r_visit_m
+
+
+def test_an_infeasible_mission_is_reported_not_attempted() -> None:
+    absent = mission("F a", {"a": "bed"})
+    decision = step(KnownMap(ORACLE), absent)
+    assert decision.waypoints == () and "no tour" in decision.notes[0]
+    # Avoiding the counter top still leaves a way into the kitchen corner: a tour.
+    avoid = mission("F a & G !c", {"a": "fridge", "c": "counter top"}, {"c": 0.0})
+    decision = step(KnownMap(ORACLE), avoid)
+    assert decision.next is not None and decision.forbidden
+
+
+def test_standing_at_an_unseen_target_it_looks_from_another_side() -> None:
+    strategy = KnownMap(ORACLE)
+    spot = step(strategy, FIND).next
+    assert spot is not None
+    there = (spot.x_m, spot.y_m)
+    ticks = math.ceil((spot.dwell_s + LOOK_AFTER_S) * SETTINGS.planner.rate_hz) + 1
+    moved = [step(strategy, FIND, robot=there).next for _ in range(ticks)]
+    assert all(w is not None for w in moved)
+    assert moved[0] is not None and (moved[0].x_m, moved[0].y_m) == there
+    last = moved[-1]
+    assert last is not None and math.dist((last.x_m, last.y_m), there) > 0.2
+    assert math.hypot(last.x_m - FRIDGE.x_m, last.y_m - FRIDGE.y_m) < 1.5
+
+
+def test_only_the_known_map_strategy_is_given_the_ground_truth() -> None:
+    assert {"known_map", "fuel_p", "vlfm_p", "greedy_st", "percep_ltl", "coexplore"} <= set(
+        node.STRATEGIES
+    )
+    for name in node.STRATEGIES:
+        service = node.build(SETTINGS, argparse.Namespace(strategy=name, house="two_room"))
+        oracle = getattr(service.strategy, "oracle", None)
+        assert (oracle is not None) == (name == "known_map"), name
+    no_hints = node.build(SETTINGS, argparse.Namespace(strategy="coexplore_no_hints"))
+    assert getattr(no_hints.strategy, "hints", True) is False
