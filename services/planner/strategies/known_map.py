@@ -22,9 +22,11 @@ scene graph, so the robot cannot be credited for an object perception has not se
 * the visit's waypoint is the spot next to the true object; once perception has an
   instance of that category within MATCH_RADIUS_M of it, the waypoint moves to the spot
   next to that estimate, since it is the estimate the monitor measures r_visit to;
-* until then the robot stands at the true object looking at it: a robot that stands
-  still takes no keyframes, so after LOOK_AFTER_S there it circles the object through
-  spots at LOOK_ANGLES_RAD around it, each a new view, until perception has seen it;
+* until then the robot stands at the true object looking at it; a robot that stands
+  still takes no keyframes, so if the monitor has not credited the visit LOOK_AFTER_S
+  after its dwell, the robot moves on through the reachable spots around the object
+  within r_visit of its footprint, each a new view and a new distance to the estimate,
+  until the monitor credits it;
 * forbidden discs surround the true and the perceived instances of the banned
   categories, so that neither the judge (true footprints) nor the monitor (estimates)
   sees an avoided object entered.
@@ -177,18 +179,16 @@ class KnownMap:
             if o.category == target.category
             and math.hypot(o.x_m - target.x_m, o.y_m - target.y_m) <= MATCH_RADIUS_M
         ]
-        spot: tuple[float, float] | None = first.spot
+        spot = first.spot
         note = "at the true object, waiting for perception"
         if matched:
             seen = min(matched, key=lambda o: math.hypot(o.x_m - target.x_m, o.y_m - target.y_m))
             there = target_spot(geometry, seen, settings)
             if there is not None and not inside(there, forbidden):
                 spot, note = there, f"perceived as #{seen.object_id}"
-            self._waiting_ticks = 0
-        else:
-            spot = self._look(inputs, geometry, first.spot, target, first.dwell_s, q, settings)
-        if spot is None or inside(spot, forbidden):
-            spot = first.spot
+        looking = self._look(inputs, geometry, spot, target, first.dwell_s, q, settings)
+        if looking != spot and not inside(looking, forbidden):
+            spot, note = looking, "not credited yet: looking from another side"
         waypoint = Waypoint(
             "mission",
             spot[0],
@@ -209,9 +209,9 @@ class KnownMap:
         dwell_s: float,
         q: int,
         settings: Settings,
-    ) -> tuple[float, float] | None:
-        """The spot to stand at while the target is unseen: its own spot, then, every
-        dwell + LOOK_AFTER_S, the next of the looking spots around it."""
+    ) -> tuple[float, float]:
+        """The spot to stand at while the visit is not credited: ``spot``, then, every
+        dwell + LOOK_AFTER_S, the next of the looking spots around the true object."""
         key = (q, target.object_id)
         if key != self._waiting_for:
             self._waiting_for, self._waiting_ticks = key, 0

@@ -102,3 +102,4 @@ def test_only_the_known_map_strategy_is_given_the_ground_truth() -> None:
         assert (oracle is not None) == (name == "known_map"), name
     no_hints = node.build(SETTINGS, argparse.Namespace(strategy="coexplore_no_hints"))
     assert getattr(no_hints.strategy, "hints", True) is False
+
