@@ -50,8 +50,9 @@ class PlannerParams(BaseModel):
     v_g: float = 0.1
     v_h: float = 0.4
     v_max: float = 1.0
-    #: v_s^max of eq. 6: the value of a cluster whose confidence has saturated at n_ref.
-    v_s_max: float = 1.0
+    #: Scales every semantic value: v_s of eq. 6 (so v_s^max = semantic_scale) and v_h
+    #: (the "semantic" group of the paper's Table IV).
+    semantic_scale: float = 1.0
     n_ref: float = 3.0
     beta_total: float = 0.15
     lambda_penalty: float = 50.0

@@ -54,8 +54,8 @@ STRATEGIES: dict[str, Callable[..., Strategy]] = {
     "coexplore": CoExplore,
     "coexplore_no_hints": partial(CoExplore, hints=False),
     "known_map": KnownMap,
-    "fuel_p": FuelP,
-    "vlfm_p": VlfmP,
+    "fuel": FuelP,
+    "vlfm": VlfmP,
     "greedy_st": GreedySt,
     "percep_ltl": PercepLtl,
 }

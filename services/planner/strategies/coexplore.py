@@ -282,13 +282,17 @@ class CoExplore:
             sites: list[tuple[WaypointKind, float, float, float, str]] = []
             for cluster in cluster_objects(members, p.cluster_radius_m):
                 cx, cy = centroid(cluster)
-                value = p.v_s_max * min(p.n_ref, sum(o.confidence for o in cluster)) / p.n_ref
+                value = (
+                    p.semantic_scale * min(p.n_ref, sum(o.confidence for o in cluster)) / p.n_ref
+                )
                 label = f"{len(cluster)} objects related to {category}"
                 sites.append(("semantic_object", cx, cy, value, label))
             for room in inputs.rooms:
                 if room.room_type in related:
                     label = f"{room.room_type} for {category}"
-                    sites.append(("semantic_room", room.x_m, room.y_m, p.v_h, label))
+                    sites.append(
+                        ("semantic_room", room.x_m, room.y_m, p.semantic_scale * p.v_h, label)
+                    )
             for kind, x, y, value, label in sites:
                 if _near((x, y), self.visited, VISITED_RADIUS_M):
                     continue  # visited without finding it: worth 0 from now on

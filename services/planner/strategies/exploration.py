@@ -138,12 +138,20 @@ class SemanticHints:
             sites: list[tuple[WaypointKind, float, float, float, str]] = []
             for cluster in cluster_objects(members, p.cluster_radius_m):
                 cx, cy = centroid(cluster)
-                value = p.v_s_max * min(p.n_ref, sum(o.confidence for o in cluster)) / p.n_ref
+                value = (
+                    p.semantic_scale * min(p.n_ref, sum(o.confidence for o in cluster)) / p.n_ref
+                )
                 sites.append(("semantic_object", cx, cy, value, f"hint for {category}"))
             for room in inputs.rooms:
                 if room.room_type in related:
                     sites.append(
-                        ("semantic_room", room.x_m, room.y_m, p.v_h, f"room for {category}")
+                        (
+                            "semantic_room",
+                            room.x_m,
+                            room.y_m,
+                            p.semantic_scale * p.v_h,
+                            f"room for {category}",
+                        )
                     )
             for kind, x, y, value, label in sites:
                 if _near((x, y), self.visited, VISITED_RADIUS_M):

@@ -70,7 +70,7 @@ def open_tour(robot_row: FloatArray, pairwise: FloatArray) -> list[int]:
 class FuelP:
     """Frontier tour until none remains, then the LTL tour on the estimated scene graph."""
 
-    name = "fuel_p"
+    name = "fuel"
 
     def __init__(self) -> None:
         self.frontiers = FrontierMemory(DORMANT_RADIUS_M)

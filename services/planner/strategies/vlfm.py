@@ -58,7 +58,9 @@ def frontier_values(
     related = set(inputs.related.get(category, ()))
     evidence = [(o.x_m, o.y_m, o.confidence) for o in inputs.objects if o.category in related]
     evidence += [
-        (r.x_m, r.y_m, settings.planner.v_h) for r in inputs.rooms if r.room_type in related
+        (r.x_m, r.y_m, settings.planner.semantic_scale * settings.planner.v_h)
+        for r in inputs.rooms
+        if r.room_type in related
     ]
     out = []
     for x, y in spots:
@@ -73,7 +75,7 @@ def frontier_values(
 class VlfmP:
     """One category at a time on a value map of frontiers, then the LTL tour."""
 
-    name = "vlfm_p"
+    name = "vlfm"
 
     def __init__(self) -> None:
         self.frontiers = FrontierMemory(DORMANT_RADIUS_M)

@@ -93,7 +93,7 @@ def test_standing_at_an_unseen_target_it_looks_from_another_side() -> None:
 
 
 def test_only_the_known_map_strategy_is_given_the_ground_truth() -> None:
-    assert {"known_map", "fuel_p", "vlfm_p", "greedy_st", "percep_ltl", "coexplore"} <= set(
+    assert {"known_map", "fuel", "vlfm", "greedy_st", "percep_ltl", "coexplore"} <= set(
         node.STRATEGIES
     )
     for name in node.STRATEGIES:
