@@ -6,8 +6,8 @@ They apply the rules of the paper's planner (§IV-C, :mod:`.coexplore`) piece by
 that a baseline differs from it only in what it decides, not in how a waypoint is made:
 
 * forbidden: an atom whose truth alone leads from q_k into a blocking state makes its
-  category forbidden; every instance becomes a disc of r_visit + FORBIDDEN_MARGIN_M that
-  paths avoid (as in :mod:`.coexplore`);
+  category forbidden; the range r_visit + FORBIDDEN_MARGIN_M of every instance's
+  estimated footprint is covered with discs that paths avoid (as in :mod:`.coexplore`);
 * frontier waypoints: the mapped frontiers moved to a spot the robot can stand on, those
   it has stood at left dormant (:func:`.base.standing_spots`, :class:`.base.FrontierMemory`);
 * semantic waypoints (W_s, eqs. 5-6): clusters of objects related (L_rel) to a category,
@@ -30,6 +30,7 @@ from services.planner.strategies.base import (
     FrontierMemory,
     Geometry,
     Waypoint,
+    forbidden_discs,
     inside,
     standing_spots,
 )
@@ -57,14 +58,18 @@ def banned_categories(mission: MissionView, q: StateId) -> frozenset[str]:
     )
 
 
-def forbidden_discs(
-    mission: MissionView, q: StateId, objects: Iterable[ObjectNode], settings: Settings
+def forbidden_regions(
+    mission: MissionView,
+    q: StateId,
+    objects: Iterable[ObjectNode],
+    settings: Settings,
+    margin_m: float = FORBIDDEN_MARGIN_M,
 ) -> tuple[Circle, ...]:
-    """A disc of r_visit + FORBIDDEN_MARGIN_M [m] around every instance of a banned
-    category at q."""
+    """The discs covering r_visit + ``margin_m`` [m] around every instance of a banned
+    category at q (its estimated footprint's range, :func:`.base.forbidden_discs`)."""
     banned = banned_categories(mission, q)
-    radius = settings.mission.r_visit_m + FORBIDDEN_MARGIN_M
-    return tuple((o.x_m, o.y_m, radius) for o in objects if o.category in banned)
+    radius = settings.mission.r_visit_m + margin_m
+    return tuple(d for o in objects if o.category in banned for d in forbidden_discs(o, radius))
 
 
 def advancing_categories(mission: MissionView, q: StateId) -> dict[str, list[StateId]]:

@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from common.settings import Settings
 from services.planner.strategies.base import FrontierMemory, Geometry, PlanDecision, Waypoint
-from services.planner.strategies.exploration import forbidden_discs, frontier_spots
+from services.planner.strategies.exploration import forbidden_regions, frontier_spots
 from services.planner.strategies.frontier_then_target import DORMANT_RADIUS_M
 from services.planner.strategies.tour import TourCache, tour_decision
 from services.planner.world_model import PlanningInputs
@@ -97,6 +97,6 @@ class FuelP:
         mission = inputs.mission
         if mission is None:
             return PlanDecision((), (), ("explored; waiting for the mission",))
-        forbidden = forbidden_discs(mission, mission.state, inputs.objects, settings)
+        forbidden = forbidden_regions(mission, mission.state, inputs.objects, settings)
         tour = self.tours.get(mission, inputs.objects, geometry, settings)
         return tour_decision(tour, mission, forbidden, settings)

@@ -33,7 +33,7 @@ from services.planner.strategies.exploration import (
     SemanticHints,
     advancing_categories,
     dwell_for,
-    forbidden_discs,
+    forbidden_regions,
     frontier_spots,
 )
 from services.planner.strategies.frontier_then_target import DORMANT_RADIUS_M, DWELL_MARGIN_S
@@ -59,7 +59,7 @@ class GreedySt:
         notes: list[str] = []
         if mission is not None:
             q = mission.state
-            forbidden = forbidden_discs(mission, q, inputs.objects, settings)
+            forbidden = forbidden_regions(mission, q, inputs.objects, settings)
             subtasks = advancing_categories(mission, q)
             mapped = {o.category for o in inputs.objects}
             for obj in inputs.objects:

@@ -29,7 +29,9 @@ scene graph, so the robot cannot be credited for an object perception has not se
   until the monitor credits it;
 * forbidden discs surround the true and the perceived instances of the banned
   categories, so that neither the judge (true footprints) nor the monitor (estimates)
-  sees an avoided object entered.
+  sees an avoided object entered; beyond r_visit they keep ORACLE_MARGIN_M, as the true
+  footprints need no margin for estimation error (so what is feasible on the true map
+  has a tour).
 
 With perfect perception this reaches every feasible mission at the cost of the true
 tour; what it loses beyond that is perception's, not planning's. A mission with no tour
@@ -49,17 +51,20 @@ from common.polygon import polygon_distances
 from common.settings import Settings
 from common.world.house import House
 from services.planner.strategies.base import (
-    APPROACH_FRACTION,
     Geometry,
     PlanDecision,
     Waypoint,
     inside,
     target_spot,
 )
-from services.planner.strategies.exploration import forbidden_discs
+from services.planner.strategies.exploration import forbidden_regions
 from services.planner.strategies.tour import TourCache, tour_decision
 from services.planner.world_model import PlanningInputs
 
+#: Clearance [m] kept beyond r_visit from forbidden objects: the true footprints are
+#: exact, so only the grid's resolution is left to cover (the others keep
+#: FORBIDDEN_MARGIN_M for the error of their estimates).
+ORACLE_MARGIN_M = 0.05
 #: An estimated instance this close [m] to the planned true one is that object.
 MATCH_RADIUS_M = 1.5
 #: Standing at an unseen target this long [s] past its dwell, look from another side.
@@ -76,13 +81,11 @@ AT_SPOT_M = 0.3
 class Oracle:
     """The ground truth the Known-map planner is given: the true occupancy (0 free, 100
     occupied, the int8 convention of the mapping grid) and the true objects as scene
-    graph nodes (confidence 1)."""
+    graph nodes (confidence 1, their true footprints)."""
 
     cells: npt.NDArray[np.int8]
     info: GridInfo
     objects: tuple[ObjectNode, ...]
-    #: The true footprint of each object, by ``object_id``.
-    footprints: dict[int, tuple[tuple[float, float], ...]]
     r_visit_m: float = 0.75
 
     @classmethod
@@ -97,41 +100,18 @@ class Oracle:
                 confidence=1.0,
                 times_seen=1,
                 room_id=o.room_id,
+                footprint_xy_m=tuple(o.footprint),
             )
             for i, o in enumerate(house.objects)
         )
-        footprints = {i: tuple(o.footprint) for i, o in enumerate(house.objects)}
-        return cls(cells, house.grid_info, objects, footprints, r_visit_m)
-
-    def spot(self, geometry: Geometry, obj: ObjectNode) -> tuple[float, float] | None:
-        """Where the robot stands to be within APPROACH_FRACTION r_visit of the true
-        footprint of ``obj`` (the judge measures r_visit to the footprint): of the
-        reachable spots nearest to its corners, edge midpoints and centre, the one
-        nearest to the footprint, then to the centre."""
-        footprint = self.footprints.get(obj.object_id, ())
-        within = APPROACH_FRACTION * self.r_visit_m
-        samples = [(obj.x_m, obj.y_m), *footprint]
-        samples += [
-            ((a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0)
-            for a, b in zip(footprint, (*footprint[1:], *footprint[:1]), strict=True)
-        ]
-        spots = [geometry.approach_point(x, y, within) for x, y in samples]
-        found = [s for s in spots if s is not None]
-        if not found:
-            return None
-        gap = polygon_distances(np.array(found), footprint or ((obj.x_m, obj.y_m),))
-        best = min(
-            range(len(found)),
-            key=lambda k: (round(float(gap[k]), 2), math.dist(found[k], (obj.x_m, obj.y_m))),
-        )
-        return found[best] if gap[best] <= within + 1e-9 else None
+        return cls(cells, house.grid_info, objects, r_visit_m)
 
     def looking_spots(
         self, geometry: Geometry, obj: ObjectNode, spot: tuple[float, float]
     ) -> list[tuple[float, float]]:
         """Other reachable spots within r_visit of the footprint, in LOOK_DIRECTIONS
         around the object, at least LOOK_APART_M from ``spot`` and from each other."""
-        footprint = self.footprints.get(obj.object_id, ()) or ((obj.x_m, obj.y_m),)
+        footprint = obj.footprint_xy_m or ((obj.x_m, obj.y_m),)
         reach = max(math.hypot(x - obj.x_m, y - obj.y_m) for x, y in footprint)
         reach += 0.5 * self.r_visit_m
         out: list[tuple[float, float]] = []
@@ -166,8 +146,10 @@ class KnownMap:
         if mission is None:
             return PlanDecision((), (), ("waiting for the mission",))
         q = mission.state
-        forbidden = forbidden_discs(mission, q, (*self.oracle.objects, *inputs.objects), settings)
-        tour = self.tours.get(mission, self.oracle.objects, geometry, settings, self.oracle.spot)
+        forbidden = forbidden_regions(
+            mission, q, (*self.oracle.objects, *inputs.objects), settings, ORACLE_MARGIN_M
+        )
+        tour = self.tours.get(mission, self.oracle.objects, geometry, settings, ORACLE_MARGIN_M)
         decision = tour_decision(tour, mission, forbidden, settings)
         if tour is None or not tour.visits:
             return decision

@@ -43,7 +43,7 @@ from services.planner.strategies.exploration import (
     SemanticHints,
     advancing_categories,
     dwell_for,
-    forbidden_discs,
+    forbidden_regions,
     frontier_spots,
 )
 from services.planner.strategies.frontier_then_target import DORMANT_RADIUS_M, DWELL_MARGIN_S
@@ -87,7 +87,7 @@ class PercepLtl:
         if mission is None:
             return PlanDecision((), (), ("waiting for the mission",))
         q = mission.state
-        forbidden = forbidden_discs(mission, q, inputs.objects, settings)
+        forbidden = forbidden_regions(mission, q, inputs.objects, settings)
         stage = current_stage(mission)
         note = f"stage: {', '.join(sorted(stage)) or 'none'}"
         targets: list[Waypoint] = []

@@ -9,12 +9,12 @@ instances of the mission's categories, each with the spot the robot stands at to
 within r_visit of it (:func:`.base.target_spot`, as for every strategy). A product state
 is (q, where the robot is: its start or a spot). From (q, i) the robot may go to spot j
 and stay there for one of the dwell levels τ of the atoms on j's category: the monitor
-then sees, level after level, the atoms of every category with an instance within
+then sees, level after level, the atoms of every category with an instance (its footprint) within
 r_visit of the spot whose dwell is at most the time spent there (the semantics of
 :mod:`services.mission.monitor` under the one-category-at-a-time symbols of
 :func:`common.ltlf.mission_file.one_object_symbols`, here with the neighbours a spot
 really has), and the automaton moves through them to q'. Legs into a blocking state are
-never taken; the leg to j avoids the forbidden discs of q (:func:`.exploration.forbidden_discs`),
+never taken; the leg to j avoids the forbidden discs of q (:func:`.exploration.forbidden_regions`),
 and j may not lie in one. A leg costs its geodesic length at the base's top speed plus
 the dwell and its margin [s]. Dijkstra on the product from (q_k, robot) to the first
 accepting state gives the cheapest tour; none means the mission cannot be satisfied on
@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -38,6 +38,7 @@ import numpy.typing as npt
 from common.ltlf.analysis import blocking_states
 from common.ltlf.dfa import Dfa, StateId, step
 from common.msgs import ObjectNode
+from common.polygon import polygon_distances
 from common.settings import Settings
 from services.planner.strategies.base import (
     Circle,
@@ -47,12 +48,9 @@ from services.planner.strategies.base import (
     inside,
     target_spot,
 )
-from services.planner.strategies.exploration import banned_categories, forbidden_discs
-from services.planner.strategies.frontier_then_target import DWELL_MARGIN_S
+from services.planner.strategies.exploration import banned_categories, forbidden_regions
+from services.planner.strategies.frontier_then_target import DWELL_MARGIN_S, FORBIDDEN_MARGIN_M
 from services.planner.world_model import MissionView
-
-#: Where the robot stands to visit an object (None: nowhere reachable).
-SpotFn = Callable[[Geometry, ObjectNode], tuple[float, float] | None]
 
 
 @runtime_checkable
@@ -96,17 +94,25 @@ def settle(dfa: Dfa, q: StateId, symbol: frozenset[str]) -> StateId:
     return q
 
 
+def reach_m(obj: ObjectNode, xy: tuple[float, float]) -> float:
+    """Distance [m] from ``xy`` to the object as the monitor measures it: to its
+    estimated footprint, or to its position when it has none."""
+    if obj.footprint_xy_m:
+        return float(polygon_distances(np.array([xy], dtype=np.float64), obj.footprint_xy_m)[0])
+    return math.hypot(obj.x_m - xy[0], obj.y_m - xy[1])
+
+
 def plan_tour(
     mission: MissionView,
     objects: Sequence[ObjectNode],
     geometry: Geometry,
     settings: Settings,
-    spot_of: SpotFn | None = None,
+    margin_m: float = FORBIDDEN_MARGIN_M,
 ) -> Tour | None:
     """The cheapest tour from the robot at q_k over ``objects`` that reaches acceptance
     (see the module docstring), or None when there is none. ``geometry`` must answer
-    distances that avoid forbidden discs (:class:`AvoidingGeometry`); ``spot_of`` places
-    the robot next to an object (default :func:`.base.target_spot`)."""
+    distances that avoid forbidden discs (:class:`AvoidingGeometry`); ``margin_m`` is
+    the clearance kept beyond r_visit from forbidden objects."""
     if not isinstance(geometry, AvoidingGeometry):
         raise TypeError("plan_tour needs distances that avoid forbidden discs")
     dfa, q0 = mission.dfa, mission.state
@@ -121,7 +127,7 @@ def plan_tour(
     relevant = [o for o in objects if o.category in categories]
     sites: list[tuple[ObjectNode, tuple[float, float]]] = []
     for obj in relevant:
-        spot = target_spot(geometry, obj, settings) if spot_of is None else spot_of(geometry, obj)
+        spot = target_spot(geometry, obj, settings)
         if spot is not None:
             sites.append((obj, spot))
     if not sites:
@@ -130,9 +136,7 @@ def plan_tour(
     # What the monitor sees at each spot: per dwell level, the atoms then true.
     stays: list[list[tuple[float, list[frozenset[str]]]]] = []
     for obj, spot in sites:
-        near = {obj.category} | {
-            o.category for o in relevant if math.hypot(o.x_m - spot[0], o.y_m - spot[1]) <= r_visit
-        }
+        near = {obj.category} | {o.category for o in relevant if reach_m(o, spot) <= r_visit}
         atoms = [a for a in dfa.atoms if mission.category(a) in near]
         levels = sorted({mission.dwell_s(a) for a in atoms})
         own = sorted({mission.dwell_s(a) for a in dfa.atoms if mission.category(a) == obj.category})
@@ -150,13 +154,13 @@ def plan_tour(
     def legs_from(q: StateId) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         banned = banned_categories(mission, q)
         if banned not in steps:
-            circles = forbidden_discs(mission, q, relevant, settings)
+            circles = forbidden_regions(mission, q, relevant, settings, margin_m)
             steps[banned] = geometry.distance_step_avoiding(points, circles)
         return steps[banned]
 
     def disc_of(q: StateId) -> tuple[Circle, ...]:
         if q not in discs:
-            discs[q] = forbidden_discs(mission, q, relevant, settings)
+            discs[q] = forbidden_regions(mission, q, relevant, settings, margin_m)
         return discs[q]
 
     start = (0.0, 0.0, q0, -1)
@@ -249,7 +253,7 @@ class TourCache:
         objects: Sequence[ObjectNode],
         geometry: Geometry,
         settings: Settings,
-        spot_of: SpotFn | None = None,
+        margin_m: float = FORBIDDEN_MARGIN_M,
     ) -> Tour | None:
         key = (
             mission.dfa,
@@ -257,6 +261,6 @@ class TourCache:
             tuple((o.object_id, o.category, round(o.x_m, 1), round(o.y_m, 1)) for o in objects),
         )
         if key != self._key:
-            self.tour = plan_tour(mission, objects, geometry, settings, spot_of)
+            self.tour = plan_tour(mission, objects, geometry, settings, margin_m)
             self._key = key
         return self.tour

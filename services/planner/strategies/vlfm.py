@@ -33,7 +33,7 @@ import numpy as np
 from common.settings import Settings
 from services.planner.strategies.base import FrontierMemory, Geometry, PlanDecision, Waypoint
 from services.planner.strategies.exploration import (
-    forbidden_discs,
+    forbidden_regions,
     frontier_spots,
     needed_categories,
 )
@@ -98,7 +98,7 @@ class VlfmP:
             if missing and spots:
                 return self._search(inputs, geometry, missing[0], spots, settings)
             self.searched = True
-        forbidden = forbidden_discs(mission, mission.state, inputs.objects, settings)
+        forbidden = forbidden_regions(mission, mission.state, inputs.objects, settings)
         tour = self.tours.get(mission, inputs.objects, geometry, settings)
         return tour_decision(tour, mission, forbidden, settings)
 

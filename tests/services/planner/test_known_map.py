@@ -72,10 +72,18 @@ def test_an_infeasible_mission_is_reported_not_attempted() -> None:
     absent = mission("F a", {"a": "bed"})
     decision = step(KnownMap(ORACLE), absent)
     assert decision.waypoints == () and "no tour" in decision.notes[0]
-    # Avoiding the counter top still leaves a way into the kitchen corner: a tour.
+    # Never near the counter top: the fridge is still reachable past its range on the
+    # true map (as the benchmark's feasibility check finds), and the tour keeps clear.
     avoid = mission("F a & G !c", {"a": "fridge", "c": "counter top"}, {"c": 0.0})
     decision = step(KnownMap(ORACLE), avoid)
-    assert decision.next is not None and decision.forbidden
+    first = decision.next
+    assert first is not None and decision.forbidden
+    counter = next(o for o in HOUSE.objects if o.category == "counter top")
+    path = PlanningGeometry(ORACLE.cells, ORACLE.info, (1.5, 1.8), SETTINGS).path_to(
+        first.x_m, first.y_m, decision.forbidden
+    )
+    assert path is not None
+    assert polygon_distances(path, counter.footprint).min() > SETTINGS.mission.r_visit_m
 
 
 def test_standing_at_an_unseen_target_it_looks_from_another_side() -> None:

@@ -19,7 +19,7 @@ from common.settings import Settings
 from services.mission.monitor import MissionModel, Proposition, SceneObject
 from services.planner.geometry import PlanningGeometry
 from services.planner.strategies.base import target_spot
-from services.planner.strategies.exploration import forbidden_discs
+from services.planner.strategies.exploration import forbidden_regions
 from services.planner.strategies.frontier_then_target import DWELL_MARGIN_S
 from services.planner.strategies.tour import plan_tour
 from services.planner.world_model import MissionView
@@ -105,7 +105,7 @@ def _run(  # type: ignore[no-untyped-def]
     cost = 0.0
     for k, (j, stay) in enumerate(zip(seq, stays, strict=True)):
         q = state.dfa_state
-        discs = forbidden_discs(mission, q, objects, SETTINGS)
+        discs = forbidden_regions(mission, q, objects, SETTINGS)
         geometry = geometry_at(here, room)
         spot = target_spot(geometry, objects[j], SETTINGS)
         if spot is None or any(math.hypot(spot[0] - x, spot[1] - y) < r for x, y, r in discs):
@@ -196,7 +196,7 @@ def test_forbidden_regions_are_never_entered() -> None:
     geometry = geometry_at(robot)
     tour = plan_tour(mission, objects, geometry, SETTINGS)
     assert tour is not None and [v.obj.category for v in tour.visits] == ["fridge", "bed"]
-    discs = forbidden_discs(mission, mission.state, objects, SETTINGS)
+    discs = forbidden_regions(mission, mission.state, objects, SETTINGS)
     assert discs and tour.visits[0].distance_m > math.dist(robot, tour.visits[0].spot) + 0.5
     here = robot
     for visit in tour.visits:
