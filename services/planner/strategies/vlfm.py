@@ -21,7 +21,10 @@ suppression is left out: frontiers the robot has stood at are dormant (as for ev
 method), which removes the cycles it guards against. The search is mission-agnostic
 about avoidance, as VLFM is: no forbidden discs while searching. Once every needed
 category is in the scene graph, or no frontier remains (latched), the "+P" stage plans
-the LTL tour of :mod:`.tour` on the *estimated* scene graph and executes it.
+the LTL tour of :mod:`.tour` on the *estimated* scene graph and executes it. Objects seen
+from afar may lie beyond the known free space, where our navigation does not go (VLFM's
+point-goal policy does); while that leaves no tour, the robot heads for the frontier
+nearest to them, keeping clear of the forbidden regions.
 """
 
 from __future__ import annotations
@@ -31,7 +34,15 @@ import math
 import numpy as np
 
 from common.settings import Settings
-from services.planner.strategies.base import FrontierMemory, Geometry, PlanDecision, Waypoint
+from services.planner.strategies.base import (
+    Circle,
+    FrontierMemory,
+    Geometry,
+    PlanDecision,
+    Waypoint,
+    inside,
+    target_spot,
+)
 from services.planner.strategies.exploration import (
     forbidden_regions,
     frontier_spots,
@@ -39,7 +50,7 @@ from services.planner.strategies.exploration import (
 )
 from services.planner.strategies.frontier_then_target import DORMANT_RADIUS_M
 from services.planner.strategies.tour import TourCache, tour_decision
-from services.planner.world_model import PlanningInputs
+from services.planner.world_model import MissionView, PlanningInputs
 
 #: Spread [m] of one piece of evidence over the value map.
 VALUE_SIGMA_M = 2.0
@@ -96,11 +107,62 @@ class VlfmP:
             missing = [c for c in needed_categories(mission, mission.state) if c not in mapped]
             spots = frontier_spots(inputs, geometry, self.frontiers)
             if missing and spots:
-                return self._search(inputs, geometry, missing[0], spots, settings)
+                decision = self._search(inputs, geometry, missing[0], spots, settings)
+                if decision is not None:
+                    return decision
             self.searched = True
         forbidden = forbidden_regions(mission, mission.state, inputs.objects, settings)
         tour = self.tours.get(mission, inputs.objects, geometry, settings)
+        if tour is None:
+            approach = self._approach(inputs, geometry, mission, forbidden, settings)
+            if approach is not None:
+                return approach
         return tour_decision(tour, mission, forbidden, settings)
+
+    def _approach(
+        self,
+        inputs: PlanningInputs,
+        geometry: Geometry,
+        mission: MissionView,
+        forbidden: tuple[Circle, ...],
+        settings: Settings,
+    ) -> PlanDecision | None:
+        """No tour yet although every category was seen: objects seen from afar may lie
+        beyond the known free space. Go to the frontier nearest to the mission objects
+        with no reachable spot, as VLFM heads for a detected target (None: nothing left
+        to explore, the tour's verdict stands)."""
+        needed = set(needed_categories(mission, mission.state))
+        far = [
+            o
+            for o in inputs.objects
+            if o.category in needed and target_spot(geometry, o, settings) is None
+        ]
+        spots = [
+            s for s in frontier_spots(inputs, geometry, self.frontiers) if not inside(s, forbidden)
+        ]
+        if not far or not spots:
+            return None
+        dist = geometry.robot_distances(np.array(spots, dtype=np.float64))
+        gap = [min(math.dist(s, (o.x_m, o.y_m)) for o in far) for s in spots]
+        ranked = sorted(
+            (j for j in range(len(spots)) if np.isfinite(dist[j])), key=lambda j: (gap[j], j)
+        )
+        if not ranked:
+            return None
+        plan = tuple(
+            Waypoint(
+                "frontier",
+                spots[j][0],
+                spots[j][1],
+                settings.planner.v_g,
+                float(dist[j]),
+                "frontier towards a seen target",
+            )
+            for j in ranked
+        )
+        return PlanDecision(
+            plan, forbidden, ("every category seen; approaching the unreached ones",)
+        )
 
     def _search(
         self,
@@ -109,7 +171,9 @@ class VlfmP:
         category: str,
         spots: list[tuple[float, float]],
         settings: Settings,
-    ) -> PlanDecision:
+    ) -> PlanDecision | None:
+        """The frontiers by value for ``category``, the pursued one first (None when
+        none is reachable: the search is over)."""
         if category != self.target:
             self.target, self.last, self.last_value = category, None, 0.0
         values = frontier_values(inputs, spots, category, settings)
@@ -119,7 +183,7 @@ class VlfmP:
             key=lambda j: (-values[j], dist[j], j),
         )
         if not ranked:
-            return PlanDecision((), (), (f"searching for {category}: no reachable frontier",))
+            return None
         chosen = ranked[0]
         if self.last is not None:
             last = self.last

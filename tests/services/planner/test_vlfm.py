@@ -4,6 +4,7 @@ the hysteresis that keeps the frontier being pursued; then the LTL tour."""
 from __future__ import annotations
 
 from services.planner.strategies.vlfm import VlfmP, frontier_values
+from services.planner.world_model import PlanningInputs
 from tests.services.planner.baseline_fixtures import SETTINGS, decide, mission, obj, stage
 
 SEQ = mission("F(a & F b)", {"a": "fridge", "b": "bed"})
@@ -57,3 +58,14 @@ def test_the_search_ignores_avoidance_and_the_tour_does_not() -> None:
     found = (*objects, obj(2, "fridge", 6.0, 1.0), obj(3, "bed", 7.5, 5.0))
     planning = decide(VlfmP(), stage(avoid, found, FRONTIERS, related=RELATED))
     assert planning.forbidden and planning.next is not None and planning.next.kind == "mission"
+
+
+def test_a_target_seen_beyond_the_known_space_is_approached() -> None:
+    found = (obj(1, "fridge", 2.0, 1.0), obj(2, "bed", 8.0, 3.0))
+    inputs = stage(SEQ, found, ((5.9, 3.0), (1.0, 5.5)), related=RELATED)
+    cells = inputs.cells.copy()
+    cells[1:-1, 121:-1] = -1  # the far side of the room (x > 6 m) is not mapped yet
+    inputs = PlanningInputs(**{**inputs.__dict__, "cells": cells})
+    decision = decide(VlfmP(), inputs)
+    assert decision.next is not None and decision.next.kind == "frontier"
+    assert round(decision.next.x_m) == 6 and "seen target" in decision.next.label
