@@ -307,7 +307,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def build(settings: Settings, args: argparse.Namespace) -> PlannerService:
     factory = STRATEGIES[args.strategy]
     if getattr(factory, "needs_oracle", False):
-        house = load_house(getattr(args, "house", "two_room"), settings.seed)
+        house_seed = settings.world.house_seed  # the simulator's house (sim_bridge)
+        seed = settings.seed if house_seed is None else house_seed
+        house = load_house(getattr(args, "house", "two_room"), seed)
         return PlannerService(
             settings, factory(Oracle.from_house(house, settings.mission.r_visit_m))
         )

@@ -111,3 +111,16 @@ def test_only_the_known_map_strategy_is_given_the_ground_truth() -> None:
     no_hints = node.build(SETTINGS, argparse.Namespace(strategy="coexplore_no_hints"))
     assert getattr(no_hints.strategy, "hints", True) is False
 
+
+def test_the_oracle_is_the_house_the_simulator_runs() -> None:
+    from common.settings import Settings
+    from common.world.load import load_house
+    from common.world.params import WorldParams
+
+    settings = Settings(seed=0, world=WorldParams(house_seed=7))
+    service = node.build(settings, argparse.Namespace(strategy="known_map", house="generated"))
+    oracle = service.strategy.oracle  # type: ignore[attr-defined]
+    house = load_house("generated", 7)
+    assert [(o.category, o.x_m) for o in oracle.objects] == [
+        (o.category, o.x_m) for o in house.objects
+    ]
