@@ -241,7 +241,8 @@ def tour_decision(
 
 
 class TourCache:
-    """Plans a tour again only when the automaton state or the objects change."""
+    """Plans a tour again only when the automaton state or the objects change, or when
+    there was none."""
 
     def __init__(self) -> None:
         self._key: tuple[object, ...] | None = None
@@ -260,7 +261,8 @@ class TourCache:
             mission.state,
             tuple((o.object_id, o.category, round(o.x_m, 1), round(o.y_m, 1)) for o in objects),
         )
-        if key != self._key:
+        # No tour is planned again every time: the known free space grows under it.
+        if key != self._key or self.tour is None:
             self.tour = plan_tour(mission, objects, geometry, settings, margin_m)
             self._key = key
         return self.tour

@@ -69,3 +69,8 @@ def test_a_target_seen_beyond_the_known_space_is_approached() -> None:
     decision = decide(VlfmP(), inputs)
     assert decision.next is not None and decision.next.kind == "frontier"
     assert round(decision.next.x_m) == 6 and "seen target" in decision.next.label
+    # The far side mapped, the same objects: now there is a tour.
+    inputs = PlanningInputs(**{**inputs.__dict__, "cells": stage(SEQ).cells})
+    strategy = VlfmP()
+    decide(strategy, PlanningInputs(**{**inputs.__dict__, "cells": cells}))
+    assert [w.label for w in decide(strategy, inputs).waypoints] == ["fridge#1", "bed#2"]
