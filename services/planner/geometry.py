@@ -15,10 +15,11 @@ from common.grid.geometric_map import (
     GeometricMap,
     distance_step,
     distances_from,
+    pairwise_distances,
     plan_path,
     plan_route_on,
 )
-from common.grid.paths import Route
+from common.grid.paths import Route, allowed_mask
 from common.msgs import GridInfo
 from common.polygon import polygon_distances
 from common.settings import Settings
@@ -57,6 +58,18 @@ class PlanningGeometry:
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         step = distance_step(self.gmap, self.robot_xy_m, points_xy_m)
         return step.robot_row, step.pairwise
+
+    def distance_step_avoiding(
+        self, points_xy_m: npt.NDArray[np.float64], forbidden: Sequence[Circle]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """(d(p_k, w_j), d(w_i, w_j)) [m] on the free space outside the ``forbidden``
+        discs, the lengths of the paths :meth:`path_to` takes with the same discs; both
+        exact on the coarse graph (one Dijkstra per point: for the few spots of a tour)."""
+        gmap = _AvoidingMap(self.gmap, forbidden, self.robot_xy_m) if forbidden else self.gmap
+        return (
+            distances_from(gmap, self.robot_xy_m, points_xy_m),
+            pairwise_distances(gmap, points_xy_m, exact=True),
+        )
 
     def approach_point(self, x_m: float, y_m: float, within_m: float) -> tuple[float, float] | None:
         """The cell nearest to (x, y), within ``within_m``, that the robot can reach."""
@@ -132,3 +145,28 @@ class PlanningGeometry:
         if isinstance(route, Route) and math.dist(route.goal_xy_m, goal) <= self.info.resolution_m:
             return route.path_xy_m
         return plan_path(self.gmap, self.robot_xy_m, goal, forbidden)
+
+
+class _AvoidingMap(GeometricMap):
+    """A :class:`GeometricMap` whose navigable space leaves out forbidden discs; a robot
+    standing inside one may leave it (as :func:`common.grid.geometric_map.plan_route_on`
+    lets it)."""
+
+    def __init__(
+        self, base: GeometricMap, forbidden: Sequence[Circle], robot_xy_m: tuple[float, float]
+    ) -> None:
+        super().__init__(base.cells, base.info, base.params)
+        self._base = base
+        self._forbidden = tuple(forbidden)
+        self._escape_m = base.escape_m
+        for x_m, y_m, r_m in self._forbidden:
+            if math.hypot(robot_xy_m[0] - x_m, robot_xy_m[1] - y_m) <= r_m:
+                self._escape_m = max(self._escape_m, r_m + base.escape_m)
+
+    @cached_property
+    def nav(self) -> npt.NDArray[np.bool_]:
+        return allowed_mask(self._base.nav, self.info, self._forbidden)
+
+    @property
+    def escape_m(self) -> float:
+        return self._escape_m

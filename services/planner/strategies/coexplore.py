@@ -159,7 +159,9 @@ class CoExplore:
 
     name = "coexplore"
 
-    def __init__(self) -> None:
+    def __init__(self, hints: bool = True) -> None:
+        #: False: no semantic waypoints (the "No hints" ablation, paper Table II).
+        self.hints = hints
         self.visited: list[tuple[float, float]] = []
         self.frontiers = FrontierMemory(DORMANT_RADIUS_M)
         self._values_key: tuple[Dfa, frozenset[str]] | None = None
@@ -244,7 +246,8 @@ class CoExplore:
                             dwell,
                         )
                     )
-        candidates += self._semantic(inputs, geometry, pending, forbidden, settings)
+        if self.hints:
+            candidates += self._semantic(inputs, geometry, pending, forbidden, settings)
         spots = self.frontiers.fresh(standing_spots(inputs.frontiers_xy_m, geometry), robot)
         candidates += [Waypoint("frontier", x, y, p.v_g, 0.0, "frontier") for x, y in spots]
         if not candidates:
@@ -279,13 +282,17 @@ class CoExplore:
             sites: list[tuple[WaypointKind, float, float, float, str]] = []
             for cluster in cluster_objects(members, p.cluster_radius_m):
                 cx, cy = centroid(cluster)
-                value = min(p.n_ref, sum(o.confidence for o in cluster)) / p.n_ref
+                value = (
+                    p.semantic_scale * min(p.n_ref, sum(o.confidence for o in cluster)) / p.n_ref
+                )
                 label = f"{len(cluster)} objects related to {category}"
                 sites.append(("semantic_object", cx, cy, value, label))
             for room in inputs.rooms:
                 if room.room_type in related:
                     label = f"{room.room_type} for {category}"
-                    sites.append(("semantic_room", room.x_m, room.y_m, p.v_h, label))
+                    sites.append(
+                        ("semantic_room", room.x_m, room.y_m, p.semantic_scale * p.v_h, label)
+                    )
             for kind, x, y, value, label in sites:
                 if _near((x, y), self.visited, VISITED_RADIUS_M):
                     continue  # visited without finding it: worth 0 from now on
