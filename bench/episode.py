@@ -6,6 +6,18 @@ interpolated with the same variables, gives each service's module, arguments and
 environment (hence settings). Lockstep then makes the episode identical to the
 multi-process run of ``coexplore up`` with the same options, which the integration tests
 check by the trajectory digest of the episode summary.
+
+Two paths give the same episode (the same trajectory digest, the same VLM answers):
+
+* ``fast=False``, the full-fidelity path: frames rendered and PNG-encoded, the VLM stub
+  served over loopback HTTP (uvicorn), state persisted where ``coexplore up`` puts it;
+* ``fast=True`` (the default), the benchmark path: when the VLM is the stub, frames are
+  blank images that carry the same depth and ground truth (the stub reads nothing else,
+  and its answers do not depend on pixels); the stub's ASGI application is called in
+  process through ``httpx.ASGITransport`` (the client's code path and the request and
+  answer bytes are those of HTTP); state files go to memory (``/dev/shm``) when it
+  exists; what does not change between episodes (the stub's room prior and the house
+  vocabulary) is loaded once per process. A real VLM always gets rendered frames.
 """
 
 from __future__ import annotations
@@ -13,6 +25,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
+import functools
 import importlib
 import os
 import socket
@@ -22,13 +35,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import httpx
+
 from common import codec, keys
 from common.bus.memory import InMemoryNetwork
 from common.bus.runtime import RunResult, ServiceRuntime
 from common.msgs import EpisodeSummary
+from common.scene.cooccurrence import RoomPrior, find_annotations, load_room_prior
+from common.scene.params import VlmStubParams
 from common.settings import Settings
 from services.launcher.compose import ServiceSpec, load_compose
 from services.launcher.up import DEFAULT_COMPOSE, DEFAULT_MISSION
+from services.perception.node import house_vocabulary
+from services.vlm_stub.server import create_app
+
+#: Where the benchmark path keeps state files: memory, when the machine has it.
+_MEMORY_DIR = Path("/dev/shm")
 
 SERVERS = ("router", "vlm_stub")
 
@@ -103,6 +125,28 @@ def episode_environment(
     return env
 
 
+@functools.lru_cache(maxsize=4)
+def _room_prior(annotations_path: str) -> RoomPrior:
+    return load_room_prior(find_annotations(annotations_path))
+
+
+@functools.lru_cache(maxsize=4)
+def _vocabulary(annotations_path: str) -> tuple[str, ...]:
+    return house_vocabulary(annotations_path)
+
+
+@functools.lru_cache(maxsize=8)
+def _stub_app(params: VlmStubParams) -> Any:
+    """The stub's ASGI application (stateless: answers depend on the request and seed)."""
+    return create_app(params, _room_prior(params.placement_annotations_path))
+
+
+def _state_parent(fast: bool) -> str | None:
+    if fast and _MEMORY_DIR.is_dir() and os.access(_MEMORY_DIR, os.W_OK):
+        return str(_MEMORY_DIR)
+    return None
+
+
 async def run_episode(
     seed: int = 0,
     house: str = "two_room",
@@ -113,11 +157,14 @@ async def run_episode(
     strategy: str = "frontier_then_target",
     extra_env: Mapping[str, str] | None = None,
     record_keys: Sequence[str] = (),
+    fast: bool = True,
 ) -> EpisodeResult:
     """Run one lockstep episode in this event loop. Messages on ``record_keys`` (full
-    keys, e.g. ``keys.plan(robot)``) are kept, decoded, in ``EpisodeResult.recorded``."""
+    keys, e.g. ``keys.plan(robot)``) are kept, decoded, in ``EpisodeResult.recorded``.
+    ``fast`` picks the benchmark path (see the module docstring), which gives the same
+    episode as the full-fidelity one."""
     vlm_port = _free_port()
-    with tempfile.TemporaryDirectory(prefix="coexplore-episode-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="coexplore-episode-", dir=_state_parent(fast)) as tmp:
         env = episode_environment(
             seed,
             house,
@@ -130,24 +177,40 @@ async def run_episode(
             extra_env,
         )
         specs = load_compose(compose, env)
+        # The stub in process only when perception asks the stub (not a real VLM).
+        stub_url = f"http://127.0.0.1:{vlm_port}/v1"
+        in_process_stub = fast and "vlm_stub" in specs and env["COEXPLORE_VLM_URL"] == stub_url
+        if in_process_stub:
+            env["COEXPLORE_WORLD__CAMERA__PIXELS"] = "false"
         net = InMemoryNetwork()
         stop = asyncio.Event()
         servers: list[asyncio.Task[int]] = []
         runtimes: dict[str, ServiceRuntime] = {}
-        for name, spec in specs.items():
+        transport: httpx.AsyncBaseTransport | None = None
+        # The stub first: perception's client is built on its transport.
+        for name, spec in sorted(specs.items(), key=lambda item: item[0] != "vlm_stub"):
             if name == "router":
                 continue
             module, args = _module_and_args(spec)
             with _environment({**env, **spec.environment}):
                 settings = Settings()
+            if name == "vlm_stub" and in_process_stub:
+                app = _stub_app(module.build(settings, args))
+                transport = httpx.ASGITransport(app=app, raise_app_exceptions=False)
+                continue
             if name in SERVERS:
                 servers.append(asyncio.create_task(module.serve(settings, args, stop)))
                 continue
-            runtimes[name] = ServiceRuntime(
-                module.build(settings, args),
-                net.bus(),
-                settings,
-            )
+            if name == "perception" and in_process_stub:
+                service = module.build(
+                    settings,
+                    args,
+                    transport=transport,
+                    vocabulary=_vocabulary(settings.perception.vocabulary_path),
+                )
+            else:
+                service = module.build(settings, args)
+            runtimes[name] = ServiceRuntime(service, net.bus(), settings)
         summaries: list[EpisodeSummary] = []
         listener = net.bus()
         episode_sub = listener.subscribe(keys.episode(next(iter(runtimes.values())).robot))
@@ -166,7 +229,7 @@ async def run_episode(
         collector = asyncio.create_task(collect())
         recorders = [asyncio.create_task(record(key)) for key in record_keys]
         try:
-            if "vlm_stub" in specs:
+            if "vlm_stub" in specs and not in_process_stub:
                 await _wait_http(vlm_port)
             results = await asyncio.gather(*(rt.run() for rt in runtimes.values()))
         finally:

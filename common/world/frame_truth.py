@@ -10,12 +10,16 @@ from __future__ import annotations
 
 import io
 import json
+import struct
+import zlib
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 
 from PIL import Image, PngImagePlugin
 
 #: Name of the PNG ``tEXt`` chunk that carries the truth.
 PNG_TEXT_KEY = "coexplore-truth"
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 @dataclass(frozen=True)
@@ -53,11 +57,41 @@ def encode_png(rgb: Image.Image, truth: FrameTruth | None) -> bytes:
     return buffer.getvalue()
 
 
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+
+@lru_cache(maxsize=8)
+def _blank_idat(width_px: int, height_px: int) -> bytes:
+    """The compressed pixel data of an all-black RGB image (each row: filter byte 0)."""
+    return zlib.compress(bytes((3 * width_px + 1) * height_px), 9)
+
+
+def blank_png(width_px: int, height_px: int, truth: FrameTruth | None) -> bytes:
+    """A black RGB PNG of the given size carrying ``truth`` as :func:`encode_png` does:
+    a frame for a reader of the truth only (the VLM stub), made without drawing or
+    compressing pixels. The same truth reads back from it as from the rendered frame."""
+    if width_px < 1 or height_px < 1:
+        raise ValueError(f"image size {width_px}x{height_px}")
+    header = struct.pack(">IIBBBBB", width_px, height_px, 8, 2, 0, 0, 0)
+    parts = [_PNG_SIGNATURE, _chunk(b"IHDR", header)]
+    if truth is not None:
+        text = json.dumps(asdict(truth), separators=(",", ":"))
+        keyword = PNG_TEXT_KEY.encode("latin-1")
+        parts.append(_chunk(b"tEXt", keyword + b"\0" + text.encode("latin-1")))
+    parts += [_chunk(b"IDAT", _blank_idat(width_px, height_px)), _chunk(b"IEND", b"")]
+    return b"".join(parts)
+
+
 def decode_truth(png: bytes) -> FrameTruth:
     """The ground truth of a frame made by :func:`encode_png`."""
     try:
         with Image.open(io.BytesIO(png)) as image:
-            text = image.text.get(PNG_TEXT_KEY) if hasattr(image, "text") else None
+            # ``info`` holds the chunks before the pixels, where encode_png puts the
+            # truth; ``text`` would decode the whole image to look after them.
+            text = image.info.get(PNG_TEXT_KEY)
+            if text is None and hasattr(image, "text"):
+                text = image.text.get(PNG_TEXT_KEY)
     except Exception as exc:  # Pillow raises many types on a broken image
         raise FrameTruthMissing(f"not a readable image: {exc}") from exc
     if text is None:

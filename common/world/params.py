@@ -42,6 +42,9 @@ class CameraParams(BaseModel):
     depth: Literal["image", "row"] = "image"
     #: paint the category name on large boxes (helps a real VLM; the stub ignores pixels)
     draw_labels: bool = True
+    #: draw the image; False sends a blank image of the same size with the same depth and
+    #: ground truth: only for the VLM stub, which reads nothing else (the benchmark path)
+    pixels: bool = True
 
 
 class BaseParams(BaseModel):

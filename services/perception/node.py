@@ -19,6 +19,8 @@ from collections import Counter
 from collections.abc import Iterable, Sequence
 from typing import get_args
 
+import httpx
+
 from common import codec, keys
 from common.bus.service import Input, RequestHandler, TickContext
 from common.codec import DecodeError
@@ -252,9 +254,18 @@ def vlm_params(settings: Settings, args: argparse.Namespace) -> VlmParams:
     return VlmParams.model_validate(base)
 
 
-def build(settings: Settings, args: argparse.Namespace) -> PerceptionService:
-    """The perception service for ``python -m services.perception``."""
+def build(
+    settings: Settings,
+    args: argparse.Namespace,
+    *,
+    transport: httpx.AsyncBaseTransport | None = None,
+    vocabulary: Iterable[str] | None = None,
+) -> PerceptionService:
+    """The perception service for ``python -m services.perception``. ``transport``
+    replaces the network under the HTTP client (an in-process server: the requests and
+    answers are the same bytes); ``vocabulary`` the house vocabulary read from the
+    annotations."""
     # one INFO line per request from httpx would drown the service's own log
     logging.getLogger("httpx").setLevel(logging.WARNING)
-    client = VlmClient(vlm_params(settings, args), clock=time.monotonic)
-    return PerceptionService(settings, mission_categories(args), client)
+    client = VlmClient(vlm_params(settings, args), clock=time.monotonic, transport=transport)
+    return PerceptionService(settings, mission_categories(args), client, vocabulary)

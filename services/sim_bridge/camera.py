@@ -29,7 +29,7 @@ import numpy.typing as npt
 from PIL import Image, ImageDraw, ImageFont
 
 from common.msgs import CameraIntrinsics
-from common.world.frame_truth import FrameTruth, VisibleInstance, encode_png
+from common.world.frame_truth import FrameTruth, VisibleInstance, blank_png, encode_png
 from common.world.house import House, WorldObject
 from common.world.params import CameraParams
 from services.sim_bridge.raycast import GridRayCaster, RayHits
@@ -134,11 +134,11 @@ def intrinsics_of(params: CameraParams) -> CameraIntrinsics:
 
 @dataclass(frozen=True)
 class Frame:
-    """A rendered frame: RGB (H, W, 3) uint8, depth float32 (H, W) (m), the object index
-    per pixel (-1: none; indexes ``house.objects``), and the truth of the visible
-    instances."""
+    """A rendered frame: RGB (H, W, 3) uint8 (``None`` when rendered without pixels),
+    depth float32 (H, W) (m), the object index per pixel (-1: none; indexes
+    ``house.objects``), and the truth of the visible instances."""
 
-    rgb: U8Array
+    rgb: U8Array | None
     depth_m: F32Array
     object_index: npt.NDArray[np.int32]
     truth: FrameTruth
@@ -201,8 +201,10 @@ class Camera:
         x0, x1, y0, y1 = house.extent_m
         self._far_m = math.hypot(x1 - x0, y1 - y0)
 
-    def render(self, x_m: float, y_m: float, yaw_rad: float) -> Frame:
-        """Render the view from pose (x, y, yaw)."""
+    def render(self, x_m: float, y_m: float, yaw_rad: float, *, pixels: bool = True) -> Frame:
+        """Render the view from pose (x, y, yaw). Without ``pixels`` only the depth, the
+        object index and the truth are made (exactly as with them; no colours, labels),
+        which is all the VLM stub reads."""
         p = self.params
         k = self.intrinsics
         house = self.house
@@ -228,25 +230,30 @@ class Camera:
         # Surfaces: a palette index and a brightness code per pixel; colour at the end.
         # Palette: 0 ceiling, 1.. walls by room (+ outside), then floors, then objects.
         wall0, floor0, obj0 = 1, 2 + n_rooms, 3 + 2 * n_rooms
-        palette_idx = np.zeros((H, W), dtype=np.int32)
-        bright = np.zeros((H, W), dtype=np.int32)
+        palette_idx = np.zeros((H, W), dtype=np.int32) if pixels else None
+        bright = np.zeros((H, W), dtype=np.int32) if pixels else None
         with np.errstate(divide="ignore", invalid="ignore"):
             z_ceil = np.where(v < cy, (wall_top - cam_h) * fy / (cy - v), np.inf)
         depth = np.broadcast_to(z_ceil, (H, W)).copy()
 
-        fr = np.clip(hits.free_row, 0, rows - 1)
-        fc = np.clip(hits.free_col, 0, cols - 1)
-        wall_room = house.room_index[fr, fc].astype(np.int32)
-        wall_room = np.where(wall_room < 0, n_rooms, wall_room)
-        skirting = v >= (bot_row - np.maximum(1.0, 0.08 * fy / z_wall_safe))[None, :]
-        np.copyto(palette_idx, (wall0 + wall_room)[None, :], where=is_wall)
-        wall_code = hits.x_face.astype(np.int32)[None, :] + 2 * skirting
-        np.copyto(bright, wall_code, where=is_wall)
+        if palette_idx is not None and bright is not None:
+            fr = np.clip(hits.free_row, 0, rows - 1)
+            fc = np.clip(hits.free_col, 0, cols - 1)
+            wall_room = house.room_index[fr, fc].astype(np.int32)
+            wall_room = np.where(wall_room < 0, n_rooms, wall_room)
+            skirting = v >= (bot_row - np.maximum(1.0, 0.08 * fy / z_wall_safe))[None, :]
+            np.copyto(palette_idx, (wall0 + wall_room)[None, :], where=is_wall)
+            wall_code = hits.x_face.astype(np.int32)[None, :] + 2 * skirting
+            np.copyto(bright, wall_code, where=is_wall)
         np.copyto(depth, np.broadcast_to(z_wall[None, :], (H, W)), where=is_wall)
 
         # Floor: the room under each floor pixel, with a tile pattern (lower half only).
         r_floor = int(np.searchsorted(self._v, cy, side="right"))
-        if r_floor < H:
+        if r_floor < H and palette_idx is None:
+            z_floor = cam_h * fy / (self._v[r_floor:, None] - cy)
+            sel = is_floor[r_floor:]
+            np.copyto(depth[r_floor:], np.broadcast_to(z_floor, sel.shape), where=sel)
+        elif r_floor < H and palette_idx is not None and bright is not None:
             vf = self._v[r_floor:, None]
             z_floor = cam_h * fy / (vf - cy)
             t_floor = z_floor / self._col_cos[None, :]
@@ -268,6 +275,10 @@ class Camera:
             x_m, y_m, yaw_rad, angles, palette_idx, bright, depth, object_index, obj0
         )
 
+        depth32 = np.where(depth <= p.range_max_m, depth, np.inf).astype(np.float32)
+        truth = self._truth(x_m, y_m, object_index, depth, full_px)
+        if palette_idx is None or bright is None:
+            return Frame(rgb=None, depth_m=depth32, object_index=object_index, truth=truth)
         # Colour = palette x brightness, mixed with distance fog (so that far things look
         # farther), through a table made once per house.
         fog_level = np.minimum(depth, _FOG_DEPTH_M * _FOG_MAX) * (
@@ -276,8 +287,6 @@ class Camera:
         code = (palette_idx * len(_BRIGHTNESS) + bright) * _FOG_LEVELS
         code += fog_level.astype(np.int32)
         image = np.take(self._colour_lut, code, axis=0)
-        depth32 = np.where(depth <= p.range_max_m, depth, np.inf).astype(np.float32)
-        truth = self._truth(x_m, y_m, object_index, depth, full_px)
         if p.draw_labels and truth.instances:
             image = self._labels(image, truth)
         return Frame(rgb=image, depth_m=depth32, object_index=object_index, truth=truth)
@@ -287,7 +296,10 @@ class Camera:
         return self._caster.cast(x_m, y_m, angles, self._far_m)
 
     def encode(self, frame: Frame) -> bytes:
-        """PNG bytes of ``frame`` with its ground truth embedded."""
+        """PNG bytes of ``frame`` with its ground truth embedded (a blank image of the
+        frame's size when it was rendered without pixels)."""
+        if frame.rgb is None:
+            return blank_png(self.params.width_px, self.params.height_px, frame.truth)
         return encode_png(Image.fromarray(frame.rgb, mode="RGB"), frame.truth)
 
     def depth_row(self, frame: Frame) -> F32Array:
@@ -302,8 +314,8 @@ class Camera:
         y_m: float,
         yaw_rad: float,
         angles: F64Array,
-        palette_idx: npt.NDArray[np.int32],
-        bright: npt.NDArray[np.int32],
+        palette_idx: npt.NDArray[np.int32] | None,
+        bright: npt.NDArray[np.int32] | None,
         depth: F64Array,
         object_index: npt.NDArray[np.int32],
         palette_offset: int,
@@ -408,8 +420,8 @@ class Camera:
         r1: int,
         c0: int,
         union: npt.NDArray[np.bool_],
-        palette_idx: npt.NDArray[np.int32],
-        bright: npt.NDArray[np.int32],
+        palette_idx: npt.NDArray[np.int32] | None,
+        bright: npt.NDArray[np.int32] | None,
         depth: F64Array,
         object_index: npt.NDArray[np.int32],
         palette_entry: int,
@@ -439,6 +451,10 @@ class Camera:
         draw = inside & (z_pix < sub_depth)
         if not draw.any():
             return False
+        np.copyto(sub_depth, z_pix, where=draw)
+        object_index[r0:r1, pc0:pc1][draw] = index
+        if palette_idx is None or bright is None:
+            return True
         # Box edges darker, so that its shape reads.
         width = pc1 - pc0
         edge = np.zeros(width, dtype=bool)
@@ -452,10 +468,8 @@ class Camera:
             | (np.abs(v - part.top_front[None, :]) < 0.75)
         )
         shade = 5 + (on_top | on_bot) + 2 * outline
-        np.copyto(sub_depth, z_pix, where=draw)
         np.copyto(bright[r0:r1, pc0:pc1], shade, where=draw)
         palette_idx[r0:r1, pc0:pc1][draw] = palette_entry
-        object_index[r0:r1, pc0:pc1][draw] = index
         return True
 
     def _width_ratio(

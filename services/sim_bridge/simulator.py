@@ -125,9 +125,12 @@ class Simulator:
 
     def camera(self) -> tuple[bytes, npt.NDArray[np.float32], CameraIntrinsics]:
         """A camera frame from the true pose: (PNG bytes with the embedded ground truth,
-        depth float32 (H, W) or (W,) in metres per ``CameraParams.depth``, intrinsics)."""
+        blank with ``CameraParams.pixels`` off; depth float32 (H, W) or (W,) in metres per
+        ``CameraParams.depth``; intrinsics)."""
         pose = self.base.pose
-        frame = self.camera_model.render(pose.x_m, pose.y_m, pose.yaw_rad)
+        frame = self.camera_model.render(
+            pose.x_m, pose.y_m, pose.yaw_rad, pixels=self.params.camera.pixels
+        )
         self.last_frame = frame
         png = self.camera_model.encode(frame)
         if self.params.camera.depth == "row":

@@ -28,6 +28,7 @@ import json
 import logging
 import socket
 from collections.abc import Iterator
+from dataclasses import asdict
 from typing import Any
 
 import uvicorn
@@ -199,8 +200,33 @@ class StubModel:
         return {"related": list(related_categories(self.prior, canonical, self.params.related_max))}
 
 
-def _content_hash(body: dict[str, Any]) -> bytes:
+def _image_identity(png: bytes) -> str:
+    """What an image is to the stub: the ground truth it carries (the stub reads nothing
+    else), or its bytes' digest when it has none."""
+    try:
+        return json.dumps(asdict(decode_truth(png)), separators=(",", ":"))
+    except FrameTruthMissing:
+        return "sha256:" + hashlib.sha256(png).hexdigest()
+
+
+def _without_pixels(value: Any, images: Iterator[bytes]) -> Any:
+    """``value`` (a request's messages) with each image data URI, in request order,
+    replaced by the identity of the decoded image ``images`` yields for it."""
+    if isinstance(value, dict):
+        if value.get("type") == "image_url":
+            return {"type": "image_url", "image": _image_identity(next(images, b""))}
+        return {k: _without_pixels(v, images) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_without_pixels(v, images) for v in value]
+    return value
+
+
+def _content_hash(body: dict[str, Any], images: list[bytes]) -> bytes:
+    """The seed material of a request's answer: the request with every image replaced by
+    what it shows to the stub, so that a frame rendered with pixels and a blank frame
+    with the same ground truth get the same answer (the benchmark path's frames)."""
     material = {k: body.get(k) for k in ("messages", "response_format", "model")}
+    material["messages"] = _without_pixels(material["messages"], iter(images))
     return hashlib.sha256(json.dumps(material, sort_keys=True, default=str).encode()).digest()
 
 
@@ -233,7 +259,7 @@ def create_app(params: VlmStubParams, prior: RoomPrior | None = None) -> Starlet
                 raise BadRequest("streaming is not supported by the stub")
             schema = requested_schema(body)
             texts, images = _parts(body)
-            digest = _content_hash(body)
+            digest = _content_hash(body, images)
             delay_s = 0.0
             if images:
                 answer, delay_s = model.answer_image(images[-1], digest)

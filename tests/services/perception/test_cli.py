@@ -22,7 +22,7 @@ def test_bundled_frame_carries_truth() -> None:
 
 
 async def test_probe_prints_the_answer(capsys: pytest.CaptureFixture[str]) -> None:
-    stub = await server.start(VlmStubParams(port=0))
+    stub = await server.start(VlmStubParams(port=0, room_confusion_rate=0.0))
     try:
         args = cli._parser().parse_args(["probe", "--url", stub.url, "--raw"])
         code = await cli._probe(args)

@@ -34,6 +34,7 @@ async def stub() -> AsyncIterator[server.RunningStub]:
         detect_scale_m=1e6,
         occlusion_exponent=0.0,
         false_positive_rate=0.0,
+        box_jitter_frac=0.0,
     )
     running = await server.start(params)
     yield running
