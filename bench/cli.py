@@ -15,7 +15,10 @@ BENCHMARKS: dict[str, str] = {
     "table1": "the paper's Table I: five mission families x methods, judged on the ground truth",
     "table2": "the paper's Table II: ablation of the semantic hints",
     "table4": "the paper's Table IV: value sensitivity sweeps",
+    "episode": "real-time factor of whole episodes: benchmark path against full fidelity",
 }
+#: Benchmarks whose module is not ``bench/<NAME>.py``.
+MODULES: dict[str, str] = {"episode": "episode_speed"}
 
 
 def main(argv: list[str]) -> int:
@@ -28,6 +31,6 @@ def main(argv: list[str]) -> int:
     if name not in BENCHMARKS:
         print(f"coexplore bench: unknown benchmark {name!r}", file=sys.stderr)
         return 2
-    module = importlib.import_module(f"bench.{name}")
+    module = importlib.import_module(f"bench.{MODULES.get(name, name)}")
     code: int = module.main(argv[1:])
     return code
