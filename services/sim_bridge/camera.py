@@ -272,7 +272,7 @@ class Camera:
 
         object_index = np.full((H, W), -1, dtype=np.int32)
         full_px = self._draw_objects(
-            x_m, y_m, yaw_rad, angles, palette_idx, bright, depth, object_index, obj0
+            x_m, y_m, yaw_rad, angles, z_wall_safe, palette_idx, bright, depth, object_index, obj0
         )
 
         depth32 = np.where(depth <= p.range_max_m, depth, np.inf).astype(np.float32)
@@ -314,6 +314,7 @@ class Camera:
         y_m: float,
         yaw_rad: float,
         angles: F64Array,
+        wall_z: F64Array,
         palette_idx: npt.NDArray[np.int32] | None,
         bright: npt.NDArray[np.int32] | None,
         depth: F64Array,
@@ -321,7 +322,13 @@ class Camera:
         palette_offset: int,
     ) -> dict[int, int]:
         """Draw the objects into the buffers in place; return the silhouette size (px,
-        occluders ignored) of each object that a column ray hits."""
+        occluders ignored) of each object that a column ray hits and a wall does not
+        hide entirely (``wall_z``: the depth of the wall per column, at least _NEAR_M).
+
+        Each object is traced only in the columns of its bounding disc's angular span
+        (the others cannot hit it), and skipped when it stands behind the wall in every
+        column it spans: from floor to wall height, it would project inside the wall's
+        rows, farther than the wall, so no pixel of it could be drawn."""
         full_px: dict[int, int] = {}
         objs = self.house.objects
         if not objs:
@@ -344,8 +351,19 @@ class Camera:
         )[0]
         dir_c = np.cos(angles)
         dir_s = np.sin(angles)
+        wall_top = self.house.wall_height_m
         for i in candidates:
             obj = objs[int(i)]
+            lo, hi = self._span_columns(float(bearing[i]), float(slack[i]), float(dist[i]), int(i))
+            standing = obj.base_m >= 0.0 and obj.top_m <= wall_top
+            if standing and hi > lo:
+                # Nearer than dist - radius no point of it is, along any column: z0 is at
+                # least that times the smallest column cosine of the span.
+                nearest_z = (float(dist[i]) - float(self._object_radius[i])) * float(
+                    self._col_cos[lo:hi].min()
+                )
+                if nearest_z >= float(wall_z[lo:hi].max()):
+                    continue
             box = _box_columns(
                 x_m,
                 y_m,
@@ -358,10 +376,12 @@ class Camera:
                 cam_h,
                 fy,
                 cy,
-                0,
-                p.width_px,
+                lo,
+                hi,
             )
             if box is None:
+                continue
+            if standing and bool(np.all(box.z0[box.hit] >= wall_z[box.c0 : box.c1][box.hit])):
                 continue
             c0, c1 = box.c0, box.c1
             r0 = int(np.clip(np.floor(box.top[box.hit].min() - 0.5), 0, H))
@@ -410,6 +430,25 @@ class Camera:
             ratio = max(1.0, v_ratio) * self._width_ratio(x_m, y_m, yaw_rad, obj, c1 - c0)
             full_px[int(i)] = n_in if ratio < 1.0 + 1e-6 else max(n_in, round(n_in * ratio))
         return full_px
+
+    def _span_columns(
+        self, bearing_rad: float, slack_rad: float, dist_m: float, index: int
+    ) -> tuple[int, int]:
+        """Image columns [lo, hi) whose rays can meet object ``index``: those within the
+        angular span of its bounding disc (bearing ± slack from the heading, CCW), two
+        columns wider; every column when the disc reaches the camera or the side."""
+        width = self.params.width_px
+        lo_rad, hi_rad = bearing_rad - slack_rad, bearing_rad + slack_rad
+        if dist_m <= 1.05 * float(self._object_radius[index]) + _NEAR_M or (
+            max(abs(lo_rad), abs(hi_rad)) >= 0.45 * math.pi
+        ):
+            return 0, width
+        k = self.intrinsics
+        # Column u looks along -atan((u + 0.5 - cx) / fx): larger angles, smaller u.
+        first = math.floor(k.cx_px - k.fx_px * math.tan(hi_rad) - 0.5) - 2
+        last = math.ceil(k.cx_px - k.fx_px * math.tan(lo_rad) - 0.5) + 2
+        lo, hi = max(0, first), min(width, last + 1)
+        return (lo, hi) if hi > lo else (0, 0)
 
     def _draw_part(
         self,
