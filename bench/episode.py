@@ -17,7 +17,9 @@ Two paths give the same episode (the same trajectory digest, the same VLM answer
   process through ``httpx.ASGITransport`` (the client's code path and the request and
   answer bytes are those of HTTP); state files go to memory (``/dev/shm``) when it
   exists; what does not change between episodes (the stub's room prior and the house
-  vocabulary) is loaded once per process. A real VLM always gets rendered frames.
+  vocabulary) is loaded once per process; the in-memory bus hands receivers the
+  publisher's (immutable) message with its bytes, so they need not decode them. A real
+  VLM always gets rendered frames.
 """
 
 from __future__ import annotations
@@ -182,7 +184,7 @@ async def run_episode(
         in_process_stub = fast and "vlm_stub" in specs and env["COEXPLORE_VLM_URL"] == stub_url
         if in_process_stub:
             env["COEXPLORE_WORLD__CAMERA__PIXELS"] = "false"
-        net = InMemoryNetwork()
+        net = InMemoryNetwork(share_messages=fast)
         stop = asyncio.Event()
         servers: list[asyncio.Task[int]] = []
         runtimes: dict[str, ServiceRuntime] = {}

@@ -8,16 +8,20 @@ Payloads are bytes (see :mod:`common.codec`). Implementations: :class:`ZenohBus`
 from __future__ import annotations
 
 from collections.abc import AsyncIterator, Awaitable, Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 
 @dataclass(frozen=True)
 class Sample:
-    """One message as received: the concrete key it was published on and its bytes."""
+    """One message as received: the concrete key it was published on and its bytes.
+
+    ``message`` is the publisher's own decoded message when the transport hands it over
+    with the bytes (an in-process bus that shares messages); ``None`` otherwise."""
 
     key: str
     payload: bytes
+    message: object | None = field(default=None, compare=False)
 
 
 @dataclass(frozen=True)

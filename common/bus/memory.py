@@ -2,6 +2,10 @@
 
 Delivery is synchronous and in publish order, so an in-process episode is deterministic;
 it is the transport of unit tests and of ``bench``'s in-process runner.
+
+A network made with ``share_messages`` also hands each subscriber the publisher's decoded
+message with the bytes (:meth:`InMemoryBus.publish_message`), so that a receiver may skip
+decoding what it would decode to an equal, immutable message (the benchmark path).
 """
 
 from __future__ import annotations
@@ -27,20 +31,36 @@ class _Handle:
 class InMemoryNetwork:
     """The shared medium: buses made by :meth:`bus` see each other's traffic."""
 
-    def __init__(self) -> None:
+    def __init__(self, *, share_messages: bool = False) -> None:
         #: Every open stream and the key expression it listens to.
         self._subscriptions: dict[InboxStream[Sample], str] = {}
         self._watches: dict[InboxStream[LivelinessEvent], str] = {}
         self._queryables: dict[str, QueryHandler] = {}
         self._tokens: dict[str, int] = {}
+        self.share_messages = share_messages
+        #: Per concrete key, the streams it reaches, in subscription order (rebuilt when
+        #: a subscription opens or closes).
+        self._routes: dict[str, list[InboxStream[Sample]]] = {}
 
     def bus(self) -> InMemoryBus:
         return InMemoryBus(self)
 
-    def _deliver(self, key: str, payload: bytes) -> None:
-        for sub, expr in list(self._subscriptions.items()):
-            if key_matches(expr, key):
-                sub.inbox.push(Sample(key, payload))
+    def _add_subscription(self, sub: InboxStream[Sample], key_expr: str) -> None:
+        self._subscriptions[sub] = key_expr
+        self._routes.clear()
+
+    def _remove_subscription(self, sub: InboxStream[Sample]) -> None:
+        self._subscriptions.pop(sub, None)
+        self._routes.clear()
+
+    def _deliver(self, key: str, payload: bytes, message: object | None = None) -> None:
+        route = self._routes.get(key)
+        if route is None:
+            route = [sub for sub, expr in self._subscriptions.items() if key_matches(expr, key)]
+            self._routes[key] = route
+        sample = Sample(key, payload, message if self.share_messages else None)
+        for sub in list(route):
+            sub.inbox.push(sample)
 
     def _liveliness(self, key: str, alive: bool) -> None:
         for watch, expr in list(self._watches.items()):
@@ -64,14 +84,27 @@ class InMemoryBus:
         self._check()
         self._net._deliver(key, bytes(payload))
 
+    @property
+    def shares_messages(self) -> bool:
+        """Whether :meth:`publish_message` hands subscribers the message itself."""
+        return self._net.share_messages
+
+    async def publish_message(
+        self, key: str, payload: bytes, message: object, *, large: bool = False
+    ) -> None:
+        """:meth:`publish` ``payload``, the encoding of the immutable ``message``, which
+        subscribers also get when the network shares messages."""
+        self._check()
+        self._net._deliver(key, bytes(payload), message)
+
     def subscribe(self, key_expr: str, *, keep_last: int | None = None) -> InboxStream[Sample]:
         self._check()
-        subs = self._net._subscriptions
+        net = self._net
         sub: InboxStream[Sample] = InboxStream(
             Inbox(asyncio.get_running_loop(), keep_last=keep_last)
         )
-        sub.on_close = lambda: subs.pop(sub, None)
-        subs[sub] = key_expr
+        sub.on_close = lambda: net._remove_subscription(sub)
+        net._add_subscription(sub, key_expr)
         self._closeables.append(sub)
         return sub
 

@@ -101,6 +101,13 @@ class ServiceRuntime:
         self._tasks: list[asyncio.Task[None]] = []
         self._closeables: list[Closeable | Subscription] = []
         self._stop = asyncio.Event()
+        #: A bus that hands receivers the message with its bytes (InMemoryBus on a
+        #: network that shares messages).
+        self._publish_message: Callable[..., Awaitable[None]] | None = (
+            getattr(bus, "publish_message", None)
+            if getattr(bus, "shares_messages", False)
+            else None
+        )
 
     # ------------------------------------------------------------------ setup
     async def _start(self) -> None:
@@ -141,6 +148,9 @@ class ServiceRuntime:
     def _decode(
         self, sample: Sample, types: type[Message] | tuple[type[Message], ...]
     ) -> Message | None:
+        shared = sample.message
+        if shared is not None and isinstance(shared, types):
+            return shared  # what decoding the bytes would give (a shared, frozen message)
         try:
             return codec.decode(sample.payload, types)
         except DecodeError as exc:
@@ -236,7 +246,8 @@ class ServiceRuntime:
             if predicate():
                 break
             try:
-                await asyncio.wait_for(self._changed.wait(), delay)
+                async with asyncio.timeout(delay):
+                    await self._changed.wait()
             except TimeoutError:
                 if time.monotonic() > deadline:
                     raise TimeoutError(
@@ -272,8 +283,11 @@ class ServiceRuntime:
         return inbox
 
     # -------------------------------------------------------------- outputs
-    async def _send(self, key: str, payload: bytes) -> None:
-        await self.bus.publish(key, payload, large=_is_large(key))
+    async def _send(self, key: str, payload: bytes, message: Message | None = None) -> None:
+        if message is not None and self._publish_message is not None:
+            await self._publish_message(key, payload, message, large=_is_large(key))
+        else:
+            await self.bus.publish(key, payload, large=_is_large(key))
 
     async def _flush(self, ctx: TickContext) -> None:
         outbox: list[tuple[str, bytes]] = []
@@ -283,7 +297,7 @@ class ServiceRuntime:
             if isinstance(header, Header):
                 self._published[key] = max(self._published.get(key, -1), header.seq)
             outbox.append((key, payload))
-            await self._send(key, payload)
+            await self._send(key, payload, msg)
         self._last_outbox = outbox
 
     async def _resend(self) -> None:
@@ -311,7 +325,7 @@ class ServiceRuntime:
             published=dict(self._published),
         )
         self._last_tick_msg = codec.encode(msg)
-        await self._send(key, self._last_tick_msg)
+        await self._send(key, self._last_tick_msg, msg)
 
     async def _publish_health(
         self, stamp_s: float, tick: int, status: HealthStatus | None = None
@@ -325,7 +339,7 @@ class ServiceRuntime:
             detail=detail,
             counters=dict(self.counters),
         )
-        await self._send(key, codec.encode(msg))
+        await self._send(key, codec.encode(msg), msg)
 
     async def _run_tick(self, tick: int, stamp_s: float, dt_s: float) -> TickContext:
         period = max(1, self.service.period_ticks)
@@ -417,7 +431,7 @@ class ServiceRuntime:
                 final=final,
             )
             self._last_tick_msg = codec.encode(msg)
-            await self._send(key, self._last_tick_msg)
+            await self._send(key, self._last_tick_msg, msg)
             self._handled_tick = tick
             if tick % 10 == 0:
                 await self._publish_health(stamp_s, tick)

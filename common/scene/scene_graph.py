@@ -55,6 +55,16 @@ class SceneGraphBuilder:
         self.revision = 0
         self._next_object_id = 0
         self._next_room_id = 0
+        #: The wire nodes of the layers they were made from (immutable tuples).
+        self._nodes: (
+            tuple[
+                tuple[Prototype, ...],
+                tuple[RoomCluster, ...],
+                tuple[ObjectNode, ...],
+                tuple[RoomNode, ...],
+            ]
+            | None
+        ) = None
 
     def canonical_related(self, labels: Iterable[str]) -> tuple[str, ...]:
         """L_rel labels as canonical room types or categories, duplicates dropped."""
@@ -162,7 +172,12 @@ class SceneGraphBuilder:
         return tuple(out)
 
     def to_message(self, header: Header) -> SceneGraph:
-        """The graph as a wire message."""
+        """The graph as a wire message (its nodes rebuilt only when the layers changed)."""
+        cached = self._nodes
+        if cached is not None and cached[0] is self.prototypes and cached[1] is self.rooms:
+            return SceneGraph(
+                header=header, objects=cached[2], rooms=cached[3], related=dict(self.related)
+            )
         objects = tuple(
             ObjectNode(
                 object_id=o.object_id,
@@ -187,4 +202,5 @@ class SceneGraphBuilder:
             )
             for r in self.published_rooms()
         )
+        self._nodes = (self.prototypes, self.rooms, objects, rooms)
         return SceneGraph(header=header, objects=objects, rooms=rooms, related=dict(self.related))

@@ -11,9 +11,10 @@ from typing import Any
 
 import pytest
 
-from common import keys
+from common import codec, keys
 from common.bus.memory import InMemoryBus, InMemoryNetwork
 from common.bus.runtime import ServiceRuntime
+from common.msgs import Watermark
 from common.settings import BusParams, ClockParams, Settings
 
 _spec = importlib.util.spec_from_file_location(
@@ -61,6 +62,29 @@ async def test_lockstep_is_deterministic_in_memory() -> None:
     second = await _episode([net.bus(), net.bus(), net.bus()], delay_s=0.002)
     assert first == second
     assert first[1] == 0.5  # the controller's first goal (2*0+1) reached the master at tick 1
+
+
+async def test_shared_messages_give_the_same_run_without_decoding() -> None:
+    net = InMemoryNetwork()
+    reference = await _episode([net.bus(), net.bus(), net.bus()])
+    shared = InMemoryNetwork(share_messages=True)
+    listener = shared.bus()
+    sub = listener.subscribe(keys.all_watermarks(ROBOT))
+    assert await _episode([shared.bus(), shared.bus(), shared.bus()]) == reference
+    sample = sub.inbox.get_nowait()
+    assert sample is not None and sample.message is not None
+    assert codec.decode(sample.payload, Watermark) == sample.message
+    await listener.close()
+
+
+async def test_shared_network_still_decodes_plain_bytes() -> None:
+    shared = InMemoryNetwork(share_messages=True)
+    bus = shared.bus()
+    sub = bus.subscribe("a/**")
+    await bus.publish("a/b", b"raw")
+    sample = await sub.__anext__()
+    assert sample.payload == b"raw" and sample.message is None
+    await bus.close()
 
 
 @pytest.mark.zenoh
