@@ -37,6 +37,8 @@ BoolArray = npt.NDArray[np.bool_]
 
 #: Waypoints farther than this from any navigable cell are unreachable [m].
 SNAP_M = 1.0
+#: Sets of forbidden discs whose graphs one map keeps.
+_AVOIDING_KEPT = 8
 
 
 class GeometricMap:
@@ -53,6 +55,7 @@ class GeometricMap:
             raise ValueError(f"cells shape {self.cells.shape} != ({info.rows}, {info.cols})")
         self.info = info
         self.params = params or GridParams()
+        self._avoiding: dict[tuple[Circle, ...], tuple[BoolArray, CoarseGraph]] = {}
 
     @cached_property
     def nav(self) -> BoolArray:
@@ -109,6 +112,19 @@ class GeometricMap:
 
     def nodes(self, xy_m: npt.ArrayLike, snap_m: float = SNAP_M) -> npt.NDArray[np.intp]:
         return self.coarse.nodes_for(xy_m, snap_m)
+
+    def avoiding(self, forbidden_circles: Sequence[Circle]) -> tuple[BoolArray, CoarseGraph]:
+        """The navigable space outside the forbidden discs and its coarse graph (made once
+        per set of discs: the same discs are asked for at every stage)."""
+        key = tuple((float(x), float(y), float(r)) for x, y, r in forbidden_circles)
+        found = self._avoiding.get(key)
+        if found is None:
+            allowed = allowed_mask(self.nav, self.info, forbidden_circles)
+            found = (allowed, coarse_graph(allowed, self.info, self.params.geodesic_resolution_m))
+            if len(self._avoiding) >= _AVOIDING_KEPT:
+                self._avoiding.pop(next(iter(self._avoiding)))
+            self._avoiding[key] = found
+        return found
 
 
 def _points(points_xy: npt.ArrayLike) -> FloatArray:
@@ -205,8 +221,7 @@ def plan_route_on(
     """The route from ``start_xy`` to ``goal_xy`` avoiding unknown, inflated-occupied and
     forbidden space (:mod:`common.grid.paths`), or why there is none."""
     if forbidden_circles:
-        allowed = allowed_mask(gmap.nav, gmap.info, forbidden_circles)
-        coarse = coarse_graph(allowed, gmap.info, gmap.params.geodesic_resolution_m)
+        allowed, coarse = gmap.avoiding(forbidden_circles)
     else:
         allowed, coarse = gmap.nav, gmap.coarse
     start = (float(start_xy[0]), float(start_xy[1]))

@@ -18,6 +18,7 @@ from common.grid.geometric_map import (
     plan_path,
     plan_route_on,
 )
+from common.grid.params import GridParams
 from common.grid.paths import Route
 from common.msgs import GridInfo
 from common.polygon import polygon_distances
@@ -25,9 +26,39 @@ from common.settings import Settings
 from services.planner.strategies.base import Circle
 
 
+class GeometryCache:
+    """The geometric maps of the last planning stage, reused by the next one while the
+    grid (cells and geometry) is the same: a map's navigable space, components, coarse
+    graphs, single-source distances and forbidden-disc graphs are functions of the grid
+    and its parameters alone (the robot dwelling, turning or stopped)."""
+
+    def __init__(self) -> None:
+        self._cells: npt.NDArray[np.int8] | None = None
+        self._info: GridInfo | None = None
+        self._maps: dict[GridParams, GeometricMap] = {}
+        self.hits = 0
+
+    def geometric_map(
+        self, cells: npt.NDArray[np.int8], info: GridInfo, params: GridParams
+    ) -> GeometricMap:
+        if self._cells is None or self._info != info or not np.array_equal(self._cells, cells):
+            # A private copy: the planner's grid is updated in place by the next delta.
+            self._cells = np.array(cells, dtype=np.int8, copy=True)
+            self._info = info
+            self._maps = {}
+        found = self._maps.get(params)
+        if found is None:
+            found = self._maps[params] = GeometricMap(self._cells, info, params)
+        else:
+            self.hits += 1
+        return found
+
+
 class PlanningGeometry:
     """Distances from the robot, approach spots and paths for one planning stage (one
-    :class:`GeometricMap`, built once; paths avoid the forbidden discs they are given)."""
+    :class:`GeometricMap` per clearance, built once, or taken from ``cache`` when the grid
+    has not changed since the stage before; paths avoid the forbidden discs they are
+    given)."""
 
     def __init__(
         self,
@@ -35,6 +66,7 @@ class PlanningGeometry:
         info: GridInfo,
         robot_xy_m: tuple[float, float],
         settings: Settings,
+        cache: GeometryCache | None = None,
     ) -> None:
         radius = settings.grid.robot_radius_m
         tight = settings.grid.model_copy(
@@ -43,8 +75,13 @@ class PlanningGeometry:
         comfortable = settings.grid.model_copy(
             update={"robot_radius_m": radius + settings.planner.clearance_margin_m}
         )
+        self._cache = cache
         #: Where the robot can go at all (reachability, spots, distances).
-        self.gmap = GeometricMap(cells, info, tight)
+        self.gmap = (
+            GeometricMap(cells, info, tight)
+            if cache is None
+            else cache.geometric_map(cells, info, tight)
+        )
         self._comfortable_params = comfortable
         self.info = info
         self.robot_xy_m = robot_xy_m
@@ -119,6 +156,8 @@ class PlanningGeometry:
     @cached_property
     def comfortable(self) -> GeometricMap:
         """The map inflated by the comfortable clearance (built on the first route)."""
+        if self._cache is not None:
+            return self._cache.geometric_map(self.gmap.cells, self.info, self._comfortable_params)
         return GeometricMap(self.gmap.cells, self.info, self._comfortable_params)
 
     def path_to(

@@ -33,7 +33,7 @@ from common.msgs import (
     SceneGraph,
 )
 from common.settings import Settings
-from services.planner.geometry import PlanningGeometry
+from services.planner.geometry import GeometryCache, PlanningGeometry
 from services.planner.strategies.base import Strategy, Waypoint
 from services.planner.strategies.coexplore import CoExplore
 from services.planner.strategies.frontier_then_target import FrontierThenTarget
@@ -65,6 +65,7 @@ class PlannerService:
             Input(keys.mission_state(r), MissionState, producer="mission", keep_last=1),
         )
         self.grid = GridAssembler()
+        self.geometry_cache = GeometryCache()
         self.pose: Pose2D | None = None
         self.frontiers = np.zeros((0, 2))
         self.scene: SceneGraph | None = None
@@ -143,7 +144,9 @@ class PlannerService:
             mission=mission,
         )
         robot_xy = (self.pose.x_m, self.pose.y_m)
-        geometry = PlanningGeometry(cells, self.grid.info, robot_xy, self.settings)
+        geometry = PlanningGeometry(
+            cells, self.grid.info, robot_xy, self.settings, self.geometry_cache
+        )
         decision = self.strategy.decide(inputs, geometry, self.settings)
         notes = list(decision.notes)
         exploration_done = not any(w.kind == "frontier" for w in decision.waypoints)
