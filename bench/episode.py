@@ -18,8 +18,9 @@ Two paths give the same episode (the same trajectory digest, the same VLM answer
   answer bytes are those of HTTP); state files go to memory (``/dev/shm``) when it
   exists; what does not change between episodes (the stub's room prior and the house
   vocabulary) is loaded once per process; the in-memory bus hands receivers the
-  publisher's (immutable) message with its bytes, so they need not decode them. A real
-  VLM always gets rendered frames.
+  publisher's (immutable) message with its bytes, so they need not decode them; lidar and
+  camera rays are marched by the compiled caster (the same hits). A real VLM always gets
+  rendered frames.
 """
 
 from __future__ import annotations
@@ -182,6 +183,8 @@ async def run_episode(
         # The stub in process only when perception asks the stub (not a real VLM).
         stub_url = f"http://127.0.0.1:{vlm_port}/v1"
         in_process_stub = fast and "vlm_stub" in specs and env["COEXPLORE_VLM_URL"] == stub_url
+        if fast:
+            env["COEXPLORE_WORLD__RAYCAST"] = "compiled"
         if in_process_stub:
             env["COEXPLORE_WORLD__CAMERA__PIXELS"] = "false"
         net = InMemoryNetwork(share_messages=fast)

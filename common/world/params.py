@@ -112,3 +112,7 @@ class WorldParams(BaseModel):
     start: tuple[float, float, float] | None = None
     #: the seed of a ``generated`` house; None: the episode's seed
     house_seed: int | None = None
+    #: how lidar and camera rays are marched: "numpy" (chunks of samples) or "compiled"
+    #: (the same arithmetic one ray at a time, compiled with numba on first use: the same
+    #: hits, faster; the benchmark path)
+    raycast: Literal["numpy", "compiled"] = "numpy"

@@ -152,13 +152,13 @@ def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
 class Camera:
     """Renders ``house`` from a pose (see the module docstring)."""
 
-    def __init__(self, house: House, params: CameraParams) -> None:
+    def __init__(self, house: House, params: CameraParams, *, compiled: bool = False) -> None:
         self.house = house
         self.params = params
         self.intrinsics = intrinsics_of(params)
         blocked = house.walls | (house.room_index < 0)
         self._caster = GridRayCaster(
-            blocked, house.origin_x_m, house.origin_y_m, house.resolution_m
+            blocked, house.origin_x_m, house.origin_y_m, house.resolution_m, compiled=compiled
         )
         k = self.intrinsics
         u = np.arange(params.width_px, dtype=np.float64) + 0.5

@@ -37,7 +37,7 @@ class Scan:
 class Lidar:
     """A planar lidar on the robot's centre, casting against ``house.occupancy``."""
 
-    def __init__(self, house: House, params: LidarParams) -> None:
+    def __init__(self, house: House, params: LidarParams, *, compiled: bool = False) -> None:
         if params.beams < 2:
             raise ValueError("a lidar needs at least 2 beams")
         self.params = params
@@ -48,7 +48,11 @@ class Lidar:
             params.beams, dtype=np.float64
         )
         self._caster = GridRayCaster(
-            house.occupancy, house.origin_x_m, house.origin_y_m, house.resolution_m
+            house.occupancy,
+            house.origin_x_m,
+            house.origin_y_m,
+            house.resolution_m,
+            compiled=compiled,
         )
 
     def scan(self, x_m: float, y_m: float, yaw_rad: float, rng: np.random.Generator) -> Scan:

@@ -9,7 +9,9 @@ RGB-D keyframes are simulated with it).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
@@ -55,6 +57,8 @@ class GridRayCaster:
         origin_x_m: float,
         origin_y_m: float,
         resolution_m: float,
+        *,
+        compiled: bool = False,
     ) -> None:
         self._rows, self._cols = (int(s) for s in blocked.shape)
         # Pad with one blocked ring so that every out-of-grid sample reads as blocked.
@@ -66,6 +70,9 @@ class GridRayCaster:
         self.origin_y_m = origin_y_m
         self.resolution_m = resolution_m
         self.step_m = 0.99 * resolution_m
+        #: March each ray in a compiled loop (:func:`_march_compiled`, the same
+        #: arithmetic, the same hits) instead of in numpy chunks.
+        self.compiled = compiled
 
     def _blocked(self, rows: IntArray, cols: IntArray) -> BoolArray:
         """Blocked lookup for indices already clipped to [-1, rows] x [-1, cols]."""
@@ -126,6 +133,21 @@ class GridRayCaster:
                 free_row=free_row,
                 free_col=free_col,
                 swept_flat=np.empty(0, dtype=np.intp),
+            )
+
+        if self.compiled:
+            return self._cast_compiled(
+                x_m,
+                y_m,
+                cos,
+                sin,
+                inv_c,
+                inv_s,
+                t_all / res,
+                range_max_m,
+                r_origin,
+                c_origin,
+                want_swept,
             )
 
         active = np.arange(n_rays)
@@ -237,3 +259,180 @@ class GridRayCaster:
             free_col=free_col,
             swept_flat=swept_flat,
         )
+
+    def _cast_compiled(
+        self,
+        x_m: float,
+        y_m: float,
+        cos: FloatArray,
+        sin: FloatArray,
+        inv_c: FloatArray,
+        inv_s: FloatArray,
+        t_cells: FloatArray,
+        range_max_m: float,
+        r_origin: int,
+        c_origin: int,
+        want_swept: bool,
+    ) -> RayHits:
+        n_rays = int(cos.shape[0])
+        distance = np.full(n_rays, np.inf)
+        x_face = np.zeros(n_rays, dtype=bool)
+        hit_row = np.full(n_rays, -1, dtype=np.intp)
+        hit_col = np.full(n_rays, -1, dtype=np.intp)
+        free_row = np.full(n_rays, r_origin, dtype=np.intp)
+        free_col = np.full(n_rays, c_origin, dtype=np.intp)
+        size = 1 + 2 * n_rays * t_cells.shape[0] + n_rays if want_swept else 1
+        swept = np.empty(size, dtype=np.intp)
+        n_swept = _march()(
+            self._padded_flat,
+            self._pcols,
+            self._rows,
+            self._cols,
+            self.origin_x_m,
+            self.origin_y_m,
+            self.resolution_m,
+            x_m,
+            y_m,
+            cos,
+            sin,
+            inv_c,
+            inv_s,
+            t_cells,
+            r_origin,
+            c_origin,
+            distance,
+            x_face,
+            hit_row,
+            hit_col,
+            free_row,
+            free_col,
+            swept,
+            want_swept,
+            range_max_m,
+        )
+        return RayHits(
+            distance_m=distance,
+            x_face=x_face,
+            hit_row=hit_row,
+            hit_col=hit_col,
+            free_row=free_row,
+            free_col=free_col,
+            swept_flat=swept[:n_swept] if want_swept else np.empty(0, dtype=np.intp),
+        )
+
+
+def _march_rays(
+    grid: BoolArray,
+    pc: int,
+    r_lim: int,
+    c_lim: int,
+    origin_x_m: float,
+    origin_y_m: float,
+    res: float,
+    x_m: float,
+    y_m: float,
+    cos: FloatArray,
+    sin: FloatArray,
+    inv_c: FloatArray,
+    inv_s: FloatArray,
+    t_cells: FloatArray,
+    r_origin: int,
+    c_origin: int,
+    distance: FloatArray,
+    x_face: BoolArray,
+    hit_row: IntArray,
+    hit_col: IntArray,
+    free_row: IntArray,
+    free_col: IntArray,
+    swept: IntArray,
+    want_swept: bool,
+    range_max_m: float,
+) -> int:
+    """:meth:`GridRayCaster.cast`'s march, one ray and one sample at a time, with the
+    chunked version's arithmetic operation for operation (so the same cells, distances
+    and faces); fills the per-ray outputs in place and, with ``want_swept``, ``swept``
+    with the flat indices of the grid cells crossed up to and including the hits (the
+    same cells as the chunked version, in another order). Returns their count."""
+    fx = (x_m - origin_x_m) / res
+    fy = (y_m - origin_y_m) / res
+    fxp = fx + 1.0
+    fyp = fy + 1.0
+    n = 0
+    if want_swept and 0 <= r_origin < r_lim and 0 <= c_origin < c_lim:
+        swept[n] = r_origin * c_lim + c_origin
+        n += 1
+    for j in range(cos.shape[0]):
+        ca = cos[j]
+        sa = sin[j]
+        prev_row = r_origin
+        prev_col = c_origin
+        for s in range(t_cells.shape[0]):
+            t = t_cells[s]
+            col = int(np.floor(fxp + ca * t))
+            row = int(np.floor(fyp + sa * t))
+            col = min(max(col, 0), c_lim + 1) - 1
+            row = min(max(row, 0), r_lim + 1) - 1
+            dr = row - prev_row
+            dc = col - prev_col
+            both = dr != 0 and dc != 0
+            tx = (origin_x_m + max(col, prev_col) * res - x_m) * inv_c[j]
+            ty = (origin_y_m + max(row, prev_row) * res - y_m) * inv_s[j]
+            col_first = tx < ty
+            flat = (row + 1) * pc + (col + 1)
+            mid_flat = flat - dr * pc if col_first else flat - dc
+            end_blocked = grid[flat]
+            mid_blocked = both and grid[mid_flat]
+            if mid_blocked or end_blocked:
+                txf = tx if dc != 0 else -np.inf
+                tyf = ty if dr != 0 else -np.inf
+                if mid_blocked:
+                    t_entry = min(txf, tyf)
+                    x_face[j] = txf < tyf
+                else:
+                    t_entry = max(txf, tyf)
+                    x_face[j] = txf >= tyf
+                distance[j] = max(t_entry, 0.0)
+                mid_r = prev_row if col_first else row
+                mid_c = col if col_first else prev_col
+                hit_row[j] = mid_r if mid_blocked else row
+                hit_col[j] = mid_c if mid_blocked else col
+                if both and not mid_blocked:
+                    free_row[j] = mid_r
+                    free_col[j] = mid_c
+                else:
+                    free_row[j] = prev_row
+                    free_col[j] = prev_col
+                if distance[j] > range_max_m:
+                    distance[j] = np.inf
+                    hit_row[j] = -1
+                    hit_col[j] = -1
+                elif want_swept and 0 <= hit_row[j] < r_lim and 0 <= hit_col[j] < c_lim:
+                    swept[n] = hit_row[j] * c_lim + hit_col[j]
+                    n += 1
+                break
+            if want_swept:
+                if 0 <= row < r_lim and 0 <= col < c_lim:
+                    swept[n] = row * c_lim + col
+                    n += 1
+                if both:
+                    mid_row = mid_flat // pc - 1
+                    mid_col = mid_flat % pc - 1
+                    if 0 <= mid_row < r_lim and 0 <= mid_col < c_lim:
+                        swept[n] = mid_row * c_lim + mid_col
+                        n += 1
+            prev_row = row
+            prev_col = col
+        else:
+            free_row[j] = prev_row
+            free_col[j] = prev_col
+    return n
+
+
+@lru_cache(maxsize=1)
+def _march() -> Callable[..., int]:
+    """:func:`_march_rays` compiled by numba (imported and compiled on first use, cached on
+    disk)."""
+    import numba
+
+    compiled: Callable[..., int] = numba.njit(cache=True, nogil=True)(_march_rays)
+    return compiled

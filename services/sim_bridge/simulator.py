@@ -50,8 +50,9 @@ class Simulator:
             y_m=start.y_m,
             yaw_rad=start.yaw_rad,
         )
-        self.lidar = Lidar(house, world_params.lidar)
-        self.camera_model = Camera(house, world_params.camera)
+        compiled = world_params.raycast == "compiled"
+        self.lidar = Lidar(house, world_params.lidar, compiled=compiled)
+        self.camera_model = Camera(house, world_params.camera, compiled=compiled)
         self.time_s = 0.0
         self._observed = np.zeros(house.occupancy.size, dtype=bool)
         self._free_flat = house.free_mask.ravel()
