@@ -42,6 +42,9 @@ class CameraParams(BaseModel):
     depth: Literal["image", "row"] = "image"
     #: paint the category name on large boxes (helps a real VLM; the stub ignores pixels)
     draw_labels: bool = True
+    #: draw the image; False sends a blank image of the same size with the same depth and
+    #: ground truth: only for the VLM stub, which reads nothing else (the benchmark path)
+    pixels: bool = True
 
 
 class BaseParams(BaseModel):
@@ -109,3 +112,7 @@ class WorldParams(BaseModel):
     start: tuple[float, float, float] | None = None
     #: the seed of a ``generated`` house; None: the episode's seed
     house_seed: int | None = None
+    #: how lidar and camera rays are marched: "numpy" (chunks of samples) or "compiled"
+    #: (the same arithmetic one ray at a time, compiled with numba on first use: the same
+    #: hits, faster; the benchmark path)
+    raycast: Literal["numpy", "compiled"] = "numpy"

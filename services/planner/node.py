@@ -35,7 +35,7 @@ from common.msgs import (
 )
 from common.settings import Settings
 from common.world.load import load_house
-from services.planner.geometry import PlanningGeometry
+from services.planner.geometry import GeometryCache, PlanningGeometry
 from services.planner.strategies.base import Strategy, Waypoint
 from services.planner.strategies.coexplore import CoExplore
 from services.planner.strategies.frontier_then_target import FrontierThenTarget
@@ -80,6 +80,7 @@ class PlannerService:
             Input(keys.mission_state(r), MissionState, producer="mission", keep_last=1),
         )
         self.grid = GridAssembler()
+        self.geometry_cache = GeometryCache()
         self.pose: Pose2D | None = None
         self.frontiers = np.zeros((0, 2))
         self.scene: SceneGraph | None = None
@@ -162,7 +163,7 @@ class PlannerService:
         # it has explored everything it needs only when it has nothing left to do.
         oracle: Oracle | None = getattr(self.strategy, "oracle", None)
         known = (oracle.cells, oracle.info) if oracle is not None else (cells, self.grid.info)
-        geometry = PlanningGeometry(*known, robot_xy, self.settings)
+        geometry = PlanningGeometry(*known, robot_xy, self.settings, self.geometry_cache)
         decision = self.strategy.decide(inputs, geometry, self.settings)
         notes = list(decision.notes)
         exploration_done = (

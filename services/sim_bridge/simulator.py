@@ -50,8 +50,9 @@ class Simulator:
             y_m=start.y_m,
             yaw_rad=start.yaw_rad,
         )
-        self.lidar = Lidar(house, world_params.lidar)
-        self.camera_model = Camera(house, world_params.camera)
+        compiled = world_params.raycast == "compiled"
+        self.lidar = Lidar(house, world_params.lidar, compiled=compiled)
+        self.camera_model = Camera(house, world_params.camera, compiled=compiled)
         self.time_s = 0.0
         self._observed = np.zeros(house.occupancy.size, dtype=bool)
         self._free_flat = house.free_mask.ravel()
@@ -125,9 +126,12 @@ class Simulator:
 
     def camera(self) -> tuple[bytes, npt.NDArray[np.float32], CameraIntrinsics]:
         """A camera frame from the true pose: (PNG bytes with the embedded ground truth,
-        depth float32 (H, W) or (W,) in metres per ``CameraParams.depth``, intrinsics)."""
+        blank with ``CameraParams.pixels`` off; depth float32 (H, W) or (W,) in metres per
+        ``CameraParams.depth``; intrinsics)."""
         pose = self.base.pose
-        frame = self.camera_model.render(pose.x_m, pose.y_m, pose.yaw_rad)
+        frame = self.camera_model.render(
+            pose.x_m, pose.y_m, pose.yaw_rad, pixels=self.params.camera.pixels
+        )
         self.last_frame = frame
         png = self.camera_model.encode(frame)
         if self.params.camera.depth == "row":
