@@ -39,6 +39,11 @@ class SupervisorParams(BaseModel):
     ban_s: float = Field(default=60.0, ge=0.0)
     #: Recoveries without progress in between before giving up.
     max_recoveries: int = Field(default=3, ge=1)
+    #: On reaching a frontier waypoint, turn in place this much [rad] (the lidar sees
+    #: 110°: what lies beside or behind the frontier is seen too) ...
+    frontier_look_rad: float = Field(default=2 * math.pi, ge=0.0, le=4 * math.pi)
+    #: ... unless it looked around within this distance [m] already.
+    frontier_look_spacing_m: float = Field(default=1.5, ge=0.0)
 
 
 class PlannerParams(BaseModel):

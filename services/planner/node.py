@@ -94,6 +94,8 @@ class PlannerService:
         self.supervisor = Supervisor(settings.planner.supervisor)
         #: Turn [rad] of the look-around or recovery under way (0: none).
         self.turning_rad = 0.0
+        #: The frontier waypoint the robot is heading for (it looks around on arrival).
+        self.frontier_goal: tuple[float, float] | None = None
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
@@ -147,6 +149,8 @@ class PlannerService:
         if sup.looking_around(self.pose.yaw_rad, now):
             self._publish_plan(ctx, mission, (), exploration_done=False, note="looking around")
             self._publish_turn(ctx, sup.params.lookaround_rad)
+            if not sup.looked_at:
+                sup.looked_at.append((self.pose.x_m, self.pose.y_m))
             return
         inputs = PlanningInputs(
             pose=self.pose,
@@ -180,6 +184,14 @@ class PlannerService:
         if now < sup.recovering_until_s:
             self._publish_turn(ctx, self.turning_rad)
             return
+        base = self.settings.world.base
+        if sup.look_at_frontier(robot_xy, self.frontier_goal):
+            ctx.counters["frontier_looks"] += 1
+            self.frontier_goal = None
+            self.turning_rad = sup.params.frontier_look_rad
+            sup.recovering_until_s = now + self.turning_rad / base.w_max_radps + 1.0
+            self._publish_turn(ctx, self.turning_rad, new=True)
+            return
         chosen: tuple[Waypoint, np.ndarray] | None = None
         for waypoint in decision.waypoints:
             if sup.is_banned(waypoint.x_m, waypoint.y_m, now):
@@ -196,12 +208,13 @@ class PlannerService:
         if sup.watch(robot_xy, now, dfa_state, goal_xy, dwell):
             ctx.counters["recoveries"] += 1
             notes.append(f"no progress: banned {chosen[0].label if chosen else 'nothing'}")
-            base = self.settings.world.base
             self.turning_rad = 2 * np.pi
             sup.recovering_until_s = now + self.turning_rad / base.w_max_radps + 2.0
             self._publish_turn(ctx, self.turning_rad, new=True)
         elif chosen is not None:
             self._publish_goal(ctx, chosen[0], path=chosen[1])
+            kind = chosen[0].kind
+            self.frontier_goal = (chosen[0].x_m, chosen[0].y_m) if kind == "frontier" else None
         else:
             self._publish_goal(ctx, None, stop=True)
         self.last_detail = "; ".join(notes)

@@ -15,6 +15,11 @@ behaviour tree would:
   waypoint's dwell plus ``stuck_s``. With no progress for ``stuck_s`` the goal is
   *banned* (waypoints within ``ban_radius_m`` of it are skipped for ``ban_s``), the robot
   turns in place (a recovery that also lets perception look again), and planning goes on.
+- **Look where exploration leads.** On reaching a frontier waypoint the robot turns in
+  place (``frontier_look_rad``) unless it already looked around within
+  ``frontier_look_spacing_m``: with a 110° lidar, what lies beside a frontier is
+  otherwise never seen, and the frontier is then used up (the paper's exploration ends
+  when no frontier remains).
 - **Give up for a reason.** After ``max_recoveries`` recoveries with no progress in
   between, the planner reports that it gave up (the plan says why; the mission service
   declares the mission infeasible with that reason).
@@ -49,8 +54,10 @@ class Supervisor:
     #: (x, y, until [s]) of banned goals.
     banned: list[tuple[float, float, float]] = field(default_factory=list)
     gave_up: str = ""
-    #: A recovery turn is under way until this time [s].
+    #: A recovery or look-around turn is under way until this time [s].
     recovering_until_s: float = -1.0
+    #: Where the robot has turned in place [m].
+    looked_at: list[tuple[float, float]] = field(default_factory=list)
 
     def looking_around(self, yaw_rad: float, now_s: float) -> bool:
         """Whether the start-up look-around is still going on (call once per cycle)."""
@@ -111,4 +118,19 @@ class Supervisor:
             )
             return False
         self.anchor_s = now_s  # give the recovery its own allowance
+        return True
+
+    def look_at_frontier(
+        self, xy: tuple[float, float], frontier_goal: tuple[float, float] | None
+    ) -> bool:
+        """Whether to turn in place now: the robot has reached the frontier waypoint it
+        was heading for, and has not looked around near there yet."""
+        p = self.params
+        if frontier_goal is None or p.frontier_look_rad <= 0.0:
+            return False
+        if math.dist(xy, frontier_goal) > 0.45:
+            return False
+        if any(math.dist(xy, q) < p.frontier_look_spacing_m for q in self.looked_at):
+            return False
+        self.looked_at.append(xy)
         return True
