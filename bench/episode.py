@@ -135,8 +135,8 @@ async def run_episode(
         servers: list[asyncio.Task[int]] = []
         runtimes: dict[str, ServiceRuntime] = {}
         for name, spec in specs.items():
-            if name == "router":
-                continue
+            if name == "router" or spec.profiles:
+                continue  # the router is zenoh's; optional observers (the viewer) only watch
             module, args = _module_and_args(spec)
             with _environment({**env, **spec.environment}):
                 settings = Settings()

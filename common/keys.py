@@ -46,6 +46,10 @@ def scene_snapshot(robot_id: str) -> str:
     return _key(robot_id, "scene/snapshot")
 
 
+def detections(robot_id: str) -> str:
+    return _key(robot_id, "perception/detections")
+
+
 def mission_dfa(robot_id: str) -> str:
     return _key(robot_id, "mission/dfa")
 

@@ -436,6 +436,31 @@ class EpisodeSummary(Message):
     formula: str = ""
 
 
+class Detection2D(Model):
+    """One object the VLM named on a keyframe: box ``(x0, y0, x1, y1)`` in pixels of the
+    transmitted image (origin top-left) and its confidence (paper §IV-A)."""
+
+    label: str
+    x0_px: float
+    y0_px: float
+    x1_px: float
+    y1_px: float
+    confidence: float = Field(ge=0.0, le=1.0)
+
+
+class KeyframeDetections(Message):
+    """The VLM's answer for one keyframe, ``perception/detections``: the room type and the
+    boxes, for the camera frame ``frame_seq`` (stamped ``frame_stamp_s``) on ``sensors/camera``.
+    For people and tools that show what the robot saw; no service consumes it."""
+
+    schema_version: Literal[1] = 1
+    header: Header
+    frame_seq: int = Field(ge=0)
+    frame_stamp_s: float
+    room_type: str
+    detections: tuple[Detection2D, ...]
+
+
 class SetMissionRequest(Message):
     """Request of the ``mission/set`` queryable."""
 
@@ -480,6 +505,7 @@ MESSAGE_TYPES: dict[str, type[Message]] = {
         Watermark,
         Health,
         EpisodeSummary,
+        KeyframeDetections,
         SetMissionRequest,
         Ack,
         SnapshotRequest,

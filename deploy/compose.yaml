@@ -44,6 +44,24 @@ services:
       retries: 30
       start_period: 2s
 
+  # The live Foxglove view (open ws://HOST:8765 in Foxglove). Optional: only with
+  # `docker compose --profile foxglove up` or `coexplore up --foxglove`. It only listens.
+  viewer:
+    <<: *service
+    profiles: ["foxglove"]
+    command: ["python", "-m", "services.viewer", "--host", "${COEXPLORE_FOXGLOVE_HOST:-0.0.0.0}", "--port", "${COEXPLORE_FOXGLOVE_PORT:-8765}", "--house", "${COEXPLORE_HOUSE:-two_room}", "--mission", "${COEXPLORE_MISSION_FILE:-missions/find_fridge.yaml}", "--placeholders", "${COEXPLORE_PLACEHOLDERS:-}"]
+    ports:
+      - "8765:8765"
+    depends_on:
+      router:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.launcher.healthcheck", "viewer"]
+      interval: 2s
+      timeout: 5s
+      retries: 30
+      start_period: 2s
+
   sim_bridge:
     <<: *service
     command: ["python", "-m", "services.sim_bridge", "--house", "${COEXPLORE_HOUSE:-two_room}"]

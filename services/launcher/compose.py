@@ -2,7 +2,9 @@
 
 Only what the launcher needs: YAML merge keys (resolved by the YAML loader), variable
 interpolation (``${VAR}``, ``${VAR:-default}``, ``${VAR-default}``, ``$$``), and per
-service the command, environment, ``depends_on`` conditions and healthcheck.
+service the command, environment, ``depends_on`` conditions, healthcheck and profiles (a
+service with profiles is optional: it runs only when one of them is active, or when it is
+asked for by name, as ``docker compose --profile P`` does).
 """
 
 from __future__ import annotations
@@ -63,6 +65,19 @@ class ServiceSpec:
     environment: dict[str, str] = field(default_factory=dict)
     depends_on: dict[str, str] = field(default_factory=dict)
     healthcheck: Healthcheck | None = None
+    profiles: tuple[str, ...] = ()
+
+    def enabled(self, active_profiles: frozenset[str]) -> bool:
+        """Whether the service runs with these profiles active (always, without profiles)."""
+        return not self.profiles or bool(active_profiles & set(self.profiles))
+
+
+def _profiles(name: str, raw: Any) -> tuple[str, ...]:
+    if raw is None:
+        return ()
+    if isinstance(raw, list) and all(isinstance(p, str) for p in raw):
+        return tuple(raw)
+    raise ComposeError(f"service {name}: profiles must be a list of strings")
 
 
 def _duration_s(value: Any) -> float:
@@ -141,6 +156,7 @@ def load_compose(path: Path, env: Mapping[str, str]) -> dict[str, ServiceSpec]:
             environment=_environment(name, raw.get("environment")),
             depends_on=_depends_on(name, raw.get("depends_on")),
             healthcheck=health,
+            profiles=_profiles(name, raw.get("profiles")),
         )
     for spec in specs.values():
         for dep in spec.depends_on:

@@ -28,7 +28,16 @@ from common.settings import Settings
 
 log = logging.getLogger("coexplore.service")
 
-SERVICE_NAMES = ("router", "sim_bridge", "mapping", "perception", "vlm_stub", "mission", "planner")
+SERVICE_NAMES = (
+    "router",
+    "sim_bridge",
+    "mapping",
+    "perception",
+    "vlm_stub",
+    "mission",
+    "planner",
+    "viewer",
+)
 
 
 def configure_logging(name: str) -> None:

@@ -39,6 +39,9 @@ DEFAULT_MISSION = "missions/find_fridge.yaml"
 LOCKSTEP_SERVICES = ("sim_bridge", "mapping", "perception", "mission", "planner")
 #: Stopped last, in this order, once the lockstep services are done.
 INFRASTRUCTURE = ("vlm_stub", "router")
+#: Compose profile of the live Foxglove view (``--foxglove``).
+FOXGLOVE_PROFILE = "foxglove"
+DEFAULT_FOXGLOVE_PORT = 8765
 EXIT_CODES = {"accepted": 0, "violated": 1, "infeasible": 1, "timeout": 1, "aborted": 3}
 GRACE_S = 10.0
 
@@ -110,8 +113,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--listen-all",
         action="store_true",
-        help="the local router listens on every interface (tcp/0.0.0.0:PORT), so that "
-        "services on other machines can --connect to it; default: loopback only",
+        help="the local router (and the --foxglove server) listen on every interface "
+        "(0.0.0.0), so that services and Foxglove on other machines can connect; "
+        "default: loopback only",
+    )
+    parser.add_argument(
+        "--foxglove",
+        nargs="?",
+        type=int,
+        const=DEFAULT_FOXGLOVE_PORT,
+        default=None,
+        metavar="PORT",
+        help="also run the viewer: a live Foxglove WebSocket server on PORT (default "
+        f"{DEFAULT_FOXGLOVE_PORT}); open ws://127.0.0.1:PORT in Foxglove",
     )
     parser.add_argument(
         "--vlm-url",
@@ -205,6 +219,8 @@ class Launcher:
                 "COEXPLORE_HOUSE": str(a.house),
                 "COEXPLORE_STRATEGY": a.strategy,
                 "COEXPLORE_STATE_DIR": str(state_dir),
+                "COEXPLORE_FOXGLOVE_HOST": "0.0.0.0" if a.listen_all else "127.0.0.1",
+                "COEXPLORE_FOXGLOVE_PORT": str(a.foxglove or DEFAULT_FOXGLOVE_PORT),
                 "PYTHONUNBUFFERED": "1",
             }
         )
@@ -226,13 +242,19 @@ class Launcher:
             raise ValueError(f"--house {house}: not two_room, generated or a house JSON file")
 
     def selected(self, specs: dict[str, ServiceSpec]) -> list[str]:
+        """The services to run here: those of no profile or an active one (``--foxglove``
+        activates the viewer's), restricted to ``--only``, which may also name an
+        optional service directly (as ``docker compose up NAME`` may)."""
         names = list(specs)
+        active = frozenset({FOXGLOVE_PROFILE} if self.args.foxglove is not None else ())
+        wanted: list[str] = []
         if self.args.only:
             wanted = [n.strip() for n in self.args.only.split(",") if n.strip()]
             unknown = [n for n in wanted if n not in specs]
             if unknown:
                 raise ComposeError(f"--only: unknown services {unknown}; known: {names}")
             names = [n for n in names if n in wanted]
+        names = [n for n in names if specs[n].enabled(active) or n in wanted]
         if self.args.vlm_url:
             names = [n for n in names if n != "vlm_stub"]
         if "router" not in names and not self.args.connect and self.args.only:
@@ -300,10 +322,13 @@ class Launcher:
 
     async def stop_all(self) -> None:
         self._stopping = True
-        lockstep = [n for n in self.children if n not in INFRASTRUCTURE]
+        observers = [n for n, c in self.children.items() if c.spec.profiles]
+        lockstep = [n for n in self.children if n not in INFRASTRUCTURE and n not in observers]
         infra = [n for n in INFRASTRUCTURE if n in self.children]
         # Lockstep services end by themselves after the final tick; give them a moment.
         await self._terminate(lockstep, wait_first_s=GRACE_S if self.summary else 0.0)
+        # Observers (the viewer) never end by themselves: they watch until the end.
+        await self._terminate(observers, wait_first_s=0.0)
         await self._close_bus()
         for name in infra:
             await self._terminate([name], wait_first_s=0.0)
@@ -436,6 +461,14 @@ class Launcher:
             if name != "router" and self._bus is None:
                 await self._open_bus(settings)
             await self.start(spec, env)
+            if spec.profiles and spec.healthcheck is not None:
+                # An optional observer (the viewer) is up before the episode starts, so
+                # that it sees the episode from its first tick.
+                await self.wait_healthy(name, settings)
+                healthy.add(name)
+                if name == "viewer" and not self.args.quiet:
+                    port = env["COEXPLORE_FOXGLOVE_PORT"]
+                    print(f"{name:<10} | Foxglove: open ws://127.0.0.1:{port}", flush=True)
 
     def _print_summary(self, wall_s: float) -> None:
         a = self.args

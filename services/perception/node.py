@@ -22,8 +22,17 @@ from typing import get_args
 from common import codec, keys
 from common.bus.service import Input, RequestHandler, TickContext
 from common.codec import DecodeError
-from common.msgs import CameraFrame, Header, PoseStamped, SceneGraph, SnapshotRequest
+from common.msgs import (
+    CameraFrame,
+    Detection2D,
+    Header,
+    KeyframeDetections,
+    PoseStamped,
+    SceneGraph,
+    SnapshotRequest,
+)
 from common.scene.cooccurrence import find_annotations, load_room_prior
+from common.scene.detections import FrameAnalysis
 from common.scene.keyframes import Viewpoint, is_keyframe
 from common.scene.labels import ROOM_TYPES
 from common.scene.params import BoxMode, ServerKind, VlmParams
@@ -135,7 +144,10 @@ class PerceptionService:
         if self._last_keyframe is None or keyframe:
             await self._ask_related()
         if keyframe and isinstance(frame, CameraFrame):
-            await self._handle_keyframe(frame)
+            analysis = await self._handle_keyframe(frame)
+            if analysis is not None:
+                key = keys.detections(self.robot)
+                ctx.publish(key, detections_message(ctx.header(key), frame, analysis))
         self._mirror_counters(ctx)
         key = keys.scene_graph(self.robot)
         ctx.publish(key, self.builder.to_message(ctx.header(key)))
@@ -163,19 +175,20 @@ class PerceptionService:
             elif self._related_tries[category] >= limit:
                 log.warning("no related categories for %r after %d tries", category, limit)
 
-    async def _handle_keyframe(self, frame: CameraFrame) -> None:
+    async def _handle_keyframe(self, frame: CameraFrame) -> FrameAnalysis | None:
         k = frame.intrinsics
         media_type = "image/png" if frame.rgb_encoding == "png" else "image/jpeg"
         analysis = await self.client.analyze_frame(frame.rgb, k.width_px, k.height_px, media_type)
         if analysis is None:
             self.counters["keyframes_failed"] += 1
-            return
+            return None
         self._last_keyframe = self._viewpoint(frame)
         self.counters["keyframes"] += 1
         outcome = self.builder.add_keyframe(frame.pose, analysis, frame.depth_m.to_array(), k)
         self.counters["detections_fused"] += outcome.fused
         self.counters["detections_low_confidence"] += outcome.low_confidence
         self.counters["detections_no_depth"] += outcome.no_depth
+        return analysis
 
     def _mirror_counters(self, ctx: TickContext) -> None:
         for name in _MIRRORED:
@@ -197,6 +210,30 @@ class PerceptionService:
         except DecodeError as exc:
             log.info("scene snapshot request not understood (%s): answering anyway", exc)
         return codec.encode(self.snapshot())
+
+
+def detections_message(
+    header: Header, frame: CameraFrame, analysis: FrameAnalysis
+) -> KeyframeDetections:
+    """The VLM's boxes on ``frame`` as a wire message (confidences clamped to [0, 1])."""
+    boxes = tuple(
+        Detection2D(
+            label=d.label,
+            x0_px=d.box_px[0],
+            y0_px=d.box_px[1],
+            x1_px=d.box_px[2],
+            y1_px=d.box_px[3],
+            confidence=min(1.0, max(0.0, d.confidence)),
+        )
+        for d in analysis.detections
+    )
+    return KeyframeDetections(
+        header=header,
+        frame_seq=frame.header.seq,
+        frame_stamp_s=frame.header.stamp_s,
+        room_type=analysis.room_type,
+        detections=boxes,
+    )
 
 
 # -- process entry (the lead's __main__ calls these) ------------------------------------------

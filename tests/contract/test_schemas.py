@@ -25,6 +25,7 @@ from common.msgs import (
     CameraFrame,
     CameraIntrinsics,
     ClockTick,
+    Detection2D,
     DfaEdge,
     DfaMsg,
     DfaTransition,
@@ -37,6 +38,7 @@ from common.msgs import (
     GridTile,
     Header,
     Health,
+    KeyframeDetections,
     LaserScan,
     Message,
     MissionSpec,
@@ -107,6 +109,15 @@ def _examples() -> list[Message]:
             objects=(OBJ,),
             rooms=(),
             related={"fridge": ("microwave", "kitchen")},
+        ),
+        KeyframeDetections(
+            header=H,
+            frame_seq=4,
+            frame_stamp_s=1.2,
+            room_type="kitchen",
+            detections=(
+                Detection2D(label="fridge", x0_px=10, y0_px=5, x1_px=60, y1_px=90, confidence=0.8),
+            ),
         ),
         MissionSpec(
             name="laundry",

@@ -17,6 +17,7 @@ from common.msgs import (
     CameraFrame,
     CameraIntrinsics,
     Header,
+    KeyframeDetections,
     Message,
     NDArray,
     Pose2D,
@@ -100,6 +101,7 @@ async def test_keyframes_to_scene_graph(stub_url: str) -> None:
     assert {i.key for i in service.inputs} == {keys.camera(ROBOT), keys.pose(ROBOT)}
     truth = FrameTruth("kitchen", (FRIDGE,))
     graphs: list[SceneGraph] = []
+    boxes: list[KeyframeDetections] = []
     frames = 0
     for tick in range(12):
         # a frame every 3 ticks (0.3 s), the robot creeping forward 0.1 m per frame
@@ -107,10 +109,16 @@ async def test_keyframes_to_scene_graph(stub_url: str) -> None:
         frames += frame is not None
         ctx = _ctx(tick, frame)
         await service.on_tick(ctx)
-        ((key, message),) = ctx.outbox
+        *seen, (key, message) = ctx.outbox
         assert key == keys.scene_graph(ROBOT)
         assert isinstance(message, SceneGraph)
         graphs.append(message)
+        # an analysed keyframe also publishes the VLM's boxes for that frame
+        for seen_key, detections in seen:
+            assert seen_key == keys.detections(ROBOT)
+            assert isinstance(detections, KeyframeDetections) and frame is not None
+            assert detections.frame_seq == frame.header.seq
+            boxes.append(detections)
         assert ctx.counters["frames_sent"] == service.client.counters["frames_sent"]
     await client.aclose()
     final = graphs[-1]
@@ -125,6 +133,9 @@ async def test_keyframes_to_scene_graph(stub_url: str) -> None:
     assert service.health_detail() == ("ok", "")
     # the first frame is a keyframe; later ones only once the robot moved 0.15 m
     assert client.counters["frames_sent"] < frames
+    assert len(boxes) == client.counters["frames_sent"]
+    assert all(d.room_type for d in boxes)  # the raw answer; the room layer matches it
+    assert any(b.label == "fridge" and b.x1_px > b.x0_px for d in boxes for b in d.detections)
 
 
 async def test_snapshot_queryable(stub_url: str) -> None:
