@@ -15,7 +15,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "mission": ("services.mission.cli", "check or draw a mission file"),
     "house": ("services.sim_bridge.house_cli", "draw a house (ProcTHOR JSON or generated)"),
     "vlm": ("services.perception.cli", "probe an OpenAI-compatible VLM server"),
-    "record": ("services.sim_bridge.recording", "record what flows on the bus to an MCAP file"),
+    "record": ("services.viewer.recorder", "record the bus to an MCAP file that Foxglove opens"),
     "bench": ("bench.cli", "benchmarks: ltlf, geometry, ..."),
     "service": ("services.launcher.service", "run one service in this process"),
 }

@@ -8,12 +8,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 
 from common import codec, keys
 from common.bus.base import Sample
 from common.bus.memory import InMemoryNetwork
 from common.msgs import Header, LaserScan, NDArray, Pose2D, PoseStamped
-from services.sim_bridge.recording import read_recording, record, replay
+from services.sim_bridge.recording import read_recording, replay
+from services.viewer.recorder import record
 
 ROBOT = "robot1"
 
@@ -180,3 +182,44 @@ async def test_record_and_replay_over_both_transports(
         await publisher.publish(key, payload)
     assert await asyncio.wait_for(task, 10.0) == len(messages)
     assert [(k, p) for _, k, p in read_recording(out)] == messages
+
+
+def _legacy_recording(path: Path, messages: list[tuple[str, bytes]]) -> None:
+    """A recording as ``coexplore record`` wrote them before the Foxglove view: raw msgpack
+    channels only, no schema, written with the mcap package's writer."""
+    from mcap.writer import Writer
+
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="coexplore", library="coexplore")
+        channels: dict[str, int] = {}
+        for i, (key, payload) in enumerate(messages):
+            if key not in channels:
+                channels[key] = writer.register_channel(
+                    topic=key, message_encoding="msgpack", schema_id=0
+                )
+            t = 1_000 * (i + 1)
+            writer.add_message(channels[key], log_time=t, data=payload, publish_time=t)
+        writer.finish()  # type: ignore[no-untyped-call]
+
+
+async def test_old_recordings_still_read_and_replay(tmp_path: Path) -> None:
+    messages = _messages(6)
+    old = tmp_path / "old.mcap"
+    _legacy_recording(old, messages)
+    assert [(k, p) for _, k, p in read_recording(old)] == messages
+    target = FakeBus([])
+    n = await replay(old, target, rate=0.0)  # type: ignore[arg-type]
+    assert [(k, p) for k, p, _ in target.published] == [
+        (k, p) for k, p in messages if "/sensors/" in k
+    ]
+    assert n == len(target.published)
+
+
+def test_a_file_that_is_no_recording_is_a_clear_error(tmp_path: Path) -> None:
+    from services.sim_bridge.recording import RecordingError
+
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"this is not an mcap file at all" * 10)
+    with pytest.raises(RecordingError, match="not a readable MCAP recording"):
+        list(read_recording(bad))

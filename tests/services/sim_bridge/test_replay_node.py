@@ -13,7 +13,8 @@ from common.settings import ClockParams, Settings
 from common.world.fixtures import two_room_house
 from services.mapping.node import MappingService
 from services.sim_bridge.node import SimBridgeService, is_replayed
-from services.sim_bridge.recording import read_recording, record, replay
+from services.sim_bridge.recording import read_recording, replay
+from services.viewer.recorder import record
 
 SETTINGS = Settings(
     clock=ClockParams(max_sim_time_s=2.0, participants=("mapping",), watermark_timeout_s=20)
