@@ -113,9 +113,11 @@ async def run_episode(
     strategy: str = "frontier_then_target",
     extra_env: Mapping[str, str] | None = None,
     record_keys: Sequence[str] = (),
+    network: InMemoryNetwork | None = None,
 ) -> EpisodeResult:
     """Run one lockstep episode in this event loop. Messages on ``record_keys`` (full
-    keys, e.g. ``keys.plan(robot)``) are kept, decoded, in ``EpisodeResult.recorded``."""
+    keys, e.g. ``keys.plan(robot)``) are kept, decoded, in ``EpisodeResult.recorded``.
+    On ``network``, if given, others on it (a recorder) see the episode's messages."""
     vlm_port = _free_port()
     with tempfile.TemporaryDirectory(prefix="coexplore-episode-") as tmp:
         env = episode_environment(
@@ -130,7 +132,7 @@ async def run_episode(
             extra_env,
         )
         specs = load_compose(compose, env)
-        net = InMemoryNetwork()
+        net = network or InMemoryNetwork()
         stop = asyncio.Event()
         servers: list[asyncio.Task[int]] = []
         runtimes: dict[str, ServiceRuntime] = {}
