@@ -459,6 +459,10 @@ class Launcher:
                 if dep == "router" and self._bus is None:
                     await self._open_bus(settings)
             if name != "router" and self._bus is None:
+                if "router" in names and "router" not in healthy:
+                    # A router that is still starting refuses sessions: wait for it.
+                    await self.wait_healthy("router", settings)
+                    healthy.add("router")
                 await self._open_bus(settings)
             await self.start(spec, env)
             if spec.profiles and spec.healthcheck is not None:
