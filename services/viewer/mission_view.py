@@ -26,12 +26,13 @@ def mission_json(state: MissionState, dfa: DfaMsg | None, formula: str) -> dict[
     return {
         "stamp_s": float(state.header.stamp_s),
         "mission_name": state.mission_name,
-        "formula": formula,
+        "formula": (dfa.formula if dfa is not None and dfa.formula else formula),
         "atoms": atoms,
         "dfa_state": int(state.dfa_state),
         "n_states": int(dfa.n_states) if dfa is not None else 0,
         "accepting": [int(q) for q in dfa.accepting] if dfa is not None else [],
         "status": state.status,
+        "reason": state.reason,
         "true_atoms": list(state.true_atoms),
         "dwell_progress_s": {k: float(v) for k, v in state.dwell_progress_s.items()},
         "transitions": len(state.history),
@@ -53,21 +54,28 @@ def verdict_line(state: MissionState) -> Log:
     return Log(
         timestamp=timestamp(state.header.stamp_s),
         level=level,
-        message=f"mission {state.mission_name}: {state.status.upper()} in q{state.dfa_state}",
+        message=f"mission {state.mission_name}: {state.status.upper()} in q{state.dfa_state}"
+        + (f" ({state.reason})" if state.reason else ""),
         name=LOG_NAME,
     )
 
 
 def episode_line(summary: EpisodeSummary) -> Log:
     level = LogLevel.Info if summary.outcome == "accepted" else LogLevel.Warning
+    text = (
+        f"episode ended: {summary.outcome.upper()} after {summary.sim_time_s:.1f} s, "
+        f"{summary.distance_m:.2f} m, coverage {100 * summary.coverage:.1f} %"
+    )
+    if summary.gt_satisfied is not None:
+        text += f"; ground truth: {'satisfied' if summary.gt_satisfied else 'not satisfied'}"
+    if summary.causes:
+        text += f"; causes: {', '.join(summary.causes)}"
+    if summary.undetected:
+        text += f"; never detected: {', '.join(summary.undetected)}"
+    if summary.end_reason:
+        text += f" ({summary.end_reason})"
     return Log(
-        timestamp=timestamp(summary.header.stamp_s),
-        level=level,
-        message=(
-            f"episode ended: {summary.outcome.upper()} after {summary.sim_time_s:.1f} s, "
-            f"{summary.distance_m:.2f} m, coverage {100 * summary.coverage:.1f} %"
-        ),
-        name="episode",
+        timestamp=timestamp(summary.header.stamp_s), level=level, message=text, name="episode"
     )
 
 

@@ -39,10 +39,24 @@ MIN_ROOM_RADIUS_M = 0.5
 
 def object_update(stamp_s: float, objects: Iterable[ObjectNode]) -> SceneUpdate:
     """Each prototype: a cube at (x, y) in its category's colour, alpha from c, labelled
-    ``category #id c=… n=…``."""
+    ``category #id c=… n=…``, and the outline of its estimated footprint when known."""
     entities = []
     for o in objects:
         colour = name_colour(o.category, confidence_alpha(o.confidence))
+        footprint = o.footprint_xy_m
+        outline = (
+            [
+                LinePrimitive(
+                    type=LinePrimitiveLineType.LineLoop,
+                    thickness=2.0,
+                    scale_invariant=True,
+                    points=[point(float(x), float(y), 0.03) for x, y in footprint],
+                    color=name_colour(o.category),
+                )
+            ]
+            if len(footprint) >= 2
+            else []
+        )
         entities.append(
             SceneEntity(
                 timestamp=timestamp(stamp_s),
@@ -55,6 +69,7 @@ def object_update(stamp_s: float, objects: Iterable[ObjectNode]) -> SceneUpdate:
                         color=colour,
                     )
                 ],
+                lines=outline,
                 texts=[
                     label(
                         o.x_m,

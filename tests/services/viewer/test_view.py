@@ -190,7 +190,15 @@ def test_mission_state_story_and_forbidden_regions() -> None:
     }
     view = RobotView(SETTINGS, formula="F wash & G !sofa")
     assert feed(view, keys.mission_dfa(ROBOT), _mission("F wash & G !sofa", atoms)) == {}
-    sofa = ObjectNode(object_id=3, category="sofa", x_m=2.0, y_m=1.0, confidence=0.9, times_seen=2)
+    sofa = ObjectNode(
+        object_id=3,
+        category="sofa",
+        x_m=2.0,
+        y_m=1.0,
+        confidence=0.9,
+        times_seen=2,
+        footprint_xy_m=((1.5, 0.8), (2.5, 0.8), (2.5, 1.2), (1.5, 1.2)),
+    )
     wash = ObjectNode(
         object_id=4, category="washing machine", x_m=-2.0, y_m=1.0, confidence=0.7, times_seen=1
     )
@@ -209,6 +217,12 @@ def test_mission_state_story_and_forbidden_regions() -> None:
     assert (region.cylinders[0].pose.position.x, region.cylinders[0].pose.position.y) == (2.0, 1.0)
     labels = sorted(e.texts[0].text for e in out[topics.OBJECTS.name].entities)
     assert labels == ["sofa #3 c=0.90 n=2", "washing machine #4 c=0.70 n=1"]
+    outlines = {
+        e.id: [(p.x, p.y) for p in e.lines[0].points]
+        for e in out[topics.OBJECTS.name].entities
+        if e.lines
+    }
+    assert outlines == {"object/3": [(1.5, 0.8), (2.5, 0.8), (2.5, 1.2), (1.5, 1.2)]}
     # the scene graph unchanged: nothing new to draw
     assert feed(view, keys.scene_graph(ROBOT), graph.model_copy(update={"header": header(2)})) == {}
     step = DfaTransition(stamp_s=5.0, source=0, target=1, true_atoms=("wash",))
