@@ -16,6 +16,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "house": ("services.sim_bridge.house_cli", "draw a house (ProcTHOR JSON or generated)"),
     "vlm": ("services.perception.cli", "probe an OpenAI-compatible VLM server"),
     "record": ("services.viewer.recorder", "record the bus to an MCAP file that Foxglove opens"),
+    "render": ("services.viewer.render", "draw a recording's Foxglove view to a PNG"),
     "bench": ("bench.cli", "benchmarks: ltlf, geometry, ..."),
     "service": ("services.launcher.service", "run one service in this process"),
 }

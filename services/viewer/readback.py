@@ -14,6 +14,7 @@ from typing import Any
 import jsonschema
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.decoder import DecoderFactory
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
@@ -78,7 +79,13 @@ class ViewMessage:
 def read_view(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[ViewMessage]:
     """Every message of the Foxglove channels of a recording, decoded, in log order (the
     raw bus channels are skipped; a message that does not decode raises)."""
-    wanted = None if topics is None else set(topics)
+    try:
+        yield from _read_view(path, None if topics is None else set(topics))
+    except (McapError, EOFError) as exc:
+        raise ViewDecodeError(f"{path}: not a readable MCAP recording: {exc!r}") from exc
+
+
+def _read_view(path: str | Path, wanted: set[str] | None) -> Iterator[ViewMessage]:
     factories = [ProtobufDecoderFactory(), JsonSchemaDecoderFactory()]
     with open(path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=factories)

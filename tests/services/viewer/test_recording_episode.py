@@ -119,3 +119,22 @@ def test_raw_channels_replay_to_the_same_grid(recording: tuple[Path, Any]) -> No
         ]
 
     assert grids(replayed) == grids(original)
+
+
+def test_render_draws_the_recording(recording: tuple[Path, Any], tmp_path: Path) -> None:
+    from PIL import Image
+
+    from services.viewer.render import collect, main
+
+    path, _ = recording
+    state = collect(path)
+    assert state.image is not None and state.annotations is not None
+    assert topics.GRID.name in state.latest and topics.TRAJECTORY.name in state.latest
+    png = tmp_path / "view.png"
+    assert main([str(path), "--png", str(png)]) == 0
+    with Image.open(png) as picture:
+        assert picture.size[0] > 1000
+    assert main([str(path), "--png", str(png), "--at", "5"]) == 0
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    assert main([str(empty), "--png", str(png)]) == 1
