@@ -32,27 +32,41 @@ from services.viewer.topics import FRAME_ID
 Region = tuple[float, float, float, str]
 
 
-def _grid(
-    stamp_s: float, info: GridInfo, field: str, kind: PackedElementFieldNumericType, data: bytes
-) -> Grid:
+def _grid(stamp_s: float, info: GridInfo, fields: list[PackedElementField], data: bytes) -> Grid:
     return Grid(
         timestamp=timestamp(stamp_s),
         frame_id=FRAME_ID,
         pose=pose(info.origin_x_m, info.origin_y_m),
         column_count=info.cols,
         cell_size=Vector2(x=info.resolution_m, y=info.resolution_m),
-        row_stride=info.cols,
-        cell_stride=1,
-        fields=[PackedElementField(name=field, offset=0, type=kind)],
+        row_stride=info.cols * len(fields),
+        cell_stride=len(fields),
+        fields=fields,
         data=data,
     )
 
 
+#: Grey level of each class in the ``shade`` field: unknown mid-grey, free white, occupied
+#: black (what a map viewer shows; a colour gradient over ``shade`` reproduces it).
+SHADE_UNKNOWN, SHADE_FREE, SHADE_OCCUPIED = 128, 255, 0
+
+
 def occupancy_grid(stamp_s: float, info: GridInfo, cells: npt.NDArray[np.int8]) -> Grid:
-    """The grid as a ``foxglove.Grid`` with one int8 field ``occupancy`` (-1 unknown, 0 free,
-    100 occupied); row r is at y = origin_y + r * resolution, as in :class:`GridInfo`."""
-    data = np.ascontiguousarray(cells, dtype=np.int8).tobytes()
-    return _grid(stamp_s, info, "occupancy", PackedElementFieldNumericType.Int8, data)
+    """The grid as a ``foxglove.Grid`` with two fields per cell: ``occupancy`` (int8: -1
+    unknown, 0 free, 100 occupied, the values of :class:`GridSnapshot`) and ``shade`` (uint8
+    grey level to draw); row r is at y = origin_y + r * resolution, as in :class:`GridInfo`."""
+    occupancy = np.ascontiguousarray(cells, dtype=np.int8)
+    shade = np.full(occupancy.shape, SHADE_UNKNOWN, dtype=np.uint8)
+    shade[occupancy == 0] = SHADE_FREE
+    shade[occupancy == 100] = SHADE_OCCUPIED
+    packed = np.empty((*occupancy.shape, 2), dtype=np.uint8)
+    packed[..., 0] = occupancy.view(np.uint8)
+    packed[..., 1] = shade
+    fields = [
+        PackedElementField(name="occupancy", offset=0, type=PackedElementFieldNumericType.Int8),
+        PackedElementField(name="shade", offset=1, type=PackedElementFieldNumericType.Uint8),
+    ]
+    return _grid(stamp_s, info, fields, packed.tobytes())
 
 
 def inflation_band(
@@ -68,7 +82,8 @@ def inflation_band(
 def inflated_grid(stamp_s: float, info: GridInfo, band: npt.NDArray[np.uint8]) -> Grid:
     """The inflation band as a ``foxglove.Grid`` with one uint8 field ``inflated``."""
     data = np.ascontiguousarray(band, dtype=np.uint8).tobytes()
-    return _grid(stamp_s, info, "inflated", PackedElementFieldNumericType.Uint8, data)
+    field = PackedElementField(name="inflated", offset=0, type=PackedElementFieldNumericType.Uint8)
+    return _grid(stamp_s, info, [field], data)
 
 
 def replace_all(stamp_s: float, entities: Sequence[SceneEntity]) -> SceneUpdate:

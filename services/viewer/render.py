@@ -60,9 +60,12 @@ def collect(path: str | Path, until_ns: int | None = None) -> ViewState:
 
 
 def grid_cells(grid: Any) -> tuple[npt.NDArray[np.int8], tuple[float, float, float, float]]:
-    """The int8 cells of a ``foxglove.Grid`` and its extent (x0, x1, y0, y1) [m]."""
+    """The int8 ``occupancy`` field of a ``foxglove.Grid`` and its extent (x0, x1, y0, y1)
+    [m]."""
     cols = int(grid.column_count)
-    cells = np.frombuffer(grid.data, dtype=np.int8).reshape(-1, cols)
+    (offset,) = [f.offset for f in grid.fields if f.name == "occupancy"]
+    raw = np.frombuffer(grid.data, dtype=np.int8).reshape(-1, int(grid.row_stride))
+    cells = raw[:, offset :: int(grid.cell_stride)][:, :cols]
     x0, y0 = grid.pose.position.x, grid.pose.position.y
     res = grid.cell_size.x
     return cells, (x0, x0 + cols * res, y0, y0 + cells.shape[0] * res)

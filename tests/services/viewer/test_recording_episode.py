@@ -65,7 +65,7 @@ def test_every_foxglove_channel_decodes_and_shows_the_episode(recording: tuple[P
         counts[m.topic] += 1
         last[m.topic] = m.message
         if m.topic == topics.GRID.name:
-            grid_known.append(sum(1 for b in m.message.data if b != 0xFF))
+            grid_known.append(sum(1 for b in m.message.data[::2] if b != 0xFF))
     assert set(counts) == {t.name for t in topics.TOPICS}, set(counts) ^ {
         t.name for t in topics.TOPICS
     }

@@ -77,11 +77,14 @@ def test_grid_keeps_rows_along_y_and_the_inflation_band_around_walls() -> None:
     snap = GridSnapshot(header=header(0), info=info, cells=NDArray.from_array(cells))
     out = feed(view, keys.grid(ROBOT), snap)
     grid = out[topics.GRID.name]
-    assert grid.column_count == 30 and grid.row_stride == 30 and grid.cell_stride == 1
+    assert grid.column_count == 30 and grid.row_stride == 60 and grid.cell_stride == 2
+    assert [(f.name, f.offset) for f in grid.fields] == [("occupancy", 0), ("shade", 1)]
     assert grid.cell_size.x == pytest.approx(0.05)
     assert (grid.pose.position.x, grid.pose.position.y) == (-1.0, 2.0)
-    back = np.frombuffer(grid.data, np.int8).reshape(20, 30)
-    assert np.array_equal(back, cells)
+    back = np.frombuffer(grid.data, np.int8).reshape(20, 30, 2)
+    assert np.array_equal(back[..., 0], cells)
+    shade = back[..., 1].view(np.uint8)
+    assert (shade[0, 0], shade[0, 1], shade[0, 15]) == (128, 255, 0)
     band = np.frombuffer(out[topics.INFLATED.name].data, np.uint8).reshape(20, 30)
     radius_cells = (SETTINGS.grid.robot_radius_m + SETTINGS.planner.clearance_margin_m) / 0.05
     assert band[:, 15].sum() == 0  # the wall itself is not the band
