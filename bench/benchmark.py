@@ -36,7 +36,6 @@ import math
 import multiprocessing
 import os
 import random
-import sys
 import time
 import zlib
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -48,6 +47,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
+from bench.progress import Progress as ProgressLine
 from common.polygon import polygon_distances
 from common.world.house import House
 from common.world.load import load_house
@@ -563,31 +563,19 @@ def _indexed_worker(item: tuple[int, tuple[EpisodeSpec, str | None]]) -> tuple[i
 
 
 class Progress:
-    """Episodes done, ETA and running SR on stderr (only on a terminal)."""
+    """Episodes done, ETA and running SR on stderr (only on a terminal:
+    :class:`bench.progress.Progress`)."""
 
     def __init__(self, total: int, stream: Any = None) -> None:
-        self.total = total
-        self.stream = stream if stream is not None else sys.stderr
-        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.started = time.monotonic()
+        self.bar = ProgressLine("episodes", total=total, unit="episodes", stream=stream)
+        self.enabled = self.bar.enabled
         self.successes = 0
 
     def __call__(self, record: EpisodeRecord, done: int, total: int) -> None:
         self.successes += 1 if record.gt_satisfied else 0
-        if not self.enabled:
-            return
-        elapsed = time.monotonic() - self.started
-        eta = elapsed / done * (total - done) if done else 0.0
-        width = 30
-        filled = round(width * done / max(1, total))
-        self.stream.write(
-            f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} episodes  "
-            f"SR {100 * self.successes / done:5.1f} %  elapsed {elapsed:5.0f} s  "
-            f"ETA {eta:5.0f} s "
-        )
+        self.bar.update(done, f"SR {100 * self.successes / max(1, done):5.1f} %")
         if done == total:
-            self.stream.write("\n")
-        self.stream.flush()
+            self.bar.close()
 
 
 # -- metrics and tables ----------------------------------------------------------------------
