@@ -116,10 +116,23 @@ def draw(state: ViewState, png: str | Path) -> None:
             ax.set_ylim(
                 extent[2] + rows.min() * res - margin, extent[2] + (rows.max() + 1) * res + margin
             )
+    mission = latest.get(topics.MISSION.name)
+    # Labels only for the mission's categories: a house has dozens of objects.
+    focus = {a["object"] for a in mission["atoms"].values()} if mission is not None else set()
     for entity in getattr(latest.get(topics.TRUTH.name), "entities", []):
         pts = [(p.x, p.y) for p in entity.lines[0].points]
         xs, ys = zip(*(pts + pts[:1]), strict=True)
         ax.plot(xs, ys, color="#3ee65a", lw=1.2)
+        name = entity.texts[0].text.removeprefix("true ")
+        if name in focus:
+            ax.annotate(
+                entity.texts[0].text,
+                (min(xs), min(ys)),
+                xytext=(0, -10),
+                textcoords="offset points",
+                color="#3ee65a",
+                fontsize=8,
+            )
     for entity in getattr(latest.get(topics.FRONTIERS.name), "entities", []):
         s = entity.spheres[0].pose.position
         ax.plot(s.x, s.y, "o", color="#19d9f2", ms=5)
@@ -133,15 +146,16 @@ def draw(state: ViewState, png: str | Path) -> None:
     for entity in getattr(latest.get(topics.OBJECTS.name), "entities", []):
         cube = entity.cubes[0]
         p = cube.pose.position
-        ax.plot(p.x, p.y, "s", ms=9, color=_colour(cube.color), mec="white", mew=0.6)
-        ax.annotate(
-            entity.texts[0].text.split(" c=")[0],
-            (p.x, p.y),
-            xytext=(6, 5),
-            textcoords="offset points",
-            color="white",
-            fontsize=7,
-        )
+        ax.plot(p.x, p.y, "s", ms=7, color=_colour(cube.color), mec="white", mew=0.5)
+        if entity.texts[0].text.split(" #")[0] in focus:
+            ax.annotate(
+                entity.texts[0].text,
+                (p.x, p.y),
+                xytext=(6, 5),
+                textcoords="offset points",
+                color="white",
+                fontsize=8,
+            )
     trajectory = latest.get(topics.TRAJECTORY.name)
     if trajectory is not None and trajectory.poses:
         tx = [q.position.x for q in trajectory.poses]
@@ -197,7 +211,6 @@ def draw(state: ViewState, png: str | Path) -> None:
         cam.set_xlim(0, picture.shape[1])
         cam.set_ylim(picture.shape[0], 0)
     cam.set_title("Image panel: /camera/image + /camera/detections", color="#ddd", fontsize=8)
-    mission = latest.get(topics.MISSION.name)
     lines = ["/mission/state"]
     if mission is not None:
         lines += [
