@@ -149,3 +149,14 @@ def test_the_viewer_is_optional() -> None:
     only = build_parser().parse_args(["--only", "viewer", "--connect", "tcp/robot:7447"])
     assert Launcher(only).selected(specs) == ["viewer"]
     assert build_parser().parse_args(["--foxglove"]).foxglove == 8765
+    # the server is on loopback unless --listen-all opens it, like the router
+    for argv, host in (
+        (["--foxglove", "9001"], "127.0.0.1"),
+        (["--foxglove", "--listen-all"], "0.0.0.0"),
+    ):
+        env = Launcher(build_parser().parse_args(argv)).environment(Path("/tmp"))
+        viewer = load_compose(DEFAULT_COMPOSE, env)["viewer"].command
+        assert viewer[viewer.index("--host") + 1] == host
+    env = Launcher(build_parser().parse_args(["--foxglove", "9001"])).environment(Path("/tmp"))
+    viewer = load_compose(DEFAULT_COMPOSE, env)["viewer"].command
+    assert viewer[viewer.index("--port") + 1] == "9001"
