@@ -459,8 +459,9 @@ class Launcher:
                 if dep == "router" and self._bus is None:
                     await self._open_bus(settings)
             if name != "router" and self._bus is None:
-                if "router" in names and "router" not in healthy:
-                    # A router that is still starting refuses sessions: wait for it.
+                if "router" not in healthy:
+                    # A router that is still starting (here, or on the machine --connect
+                    # names) refuses sessions: wait for it as its healthcheck would.
                     await self.wait_healthy("router", settings)
                     healthy.add("router")
                 await self._open_bus(settings)
