@@ -161,11 +161,13 @@ async def run_episode(
     extra_env: Mapping[str, str] | None = None,
     record_keys: Sequence[str] = (),
     fast: bool = True,
+    network: InMemoryNetwork | None = None,
 ) -> EpisodeResult:
     """Run one lockstep episode in this event loop. Messages on ``record_keys`` (full
     keys, e.g. ``keys.plan(robot)``) are kept, decoded, in ``EpisodeResult.recorded``.
     ``fast`` picks the benchmark path (see the module docstring), which gives the same
-    episode as the full-fidelity one."""
+    episode as the full-fidelity one. On ``network``, if given, others on it (a
+    recorder) see the episode's messages."""
     vlm_port = _free_port()
     with tempfile.TemporaryDirectory(prefix="coexplore-episode-", dir=_state_parent(fast)) as tmp:
         env = episode_environment(
@@ -187,15 +189,15 @@ async def run_episode(
             env["COEXPLORE_WORLD__RAYCAST"] = "compiled"
         if in_process_stub:
             env["COEXPLORE_WORLD__CAMERA__PIXELS"] = "false"
-        net = InMemoryNetwork(share_messages=fast)
+        net = network or InMemoryNetwork(share_messages=fast)
         stop = asyncio.Event()
         servers: list[asyncio.Task[int]] = []
         runtimes: dict[str, ServiceRuntime] = {}
         transport: httpx.AsyncBaseTransport | None = None
         # The stub first: perception's client is built on its transport.
         for name, spec in sorted(specs.items(), key=lambda item: item[0] != "vlm_stub"):
-            if name == "router":
-                continue
+            if name == "router" or spec.profiles:
+                continue  # the router is zenoh's; optional observers (the viewer) only watch
             module, args = _module_and_args(spec)
             with _environment({**env, **spec.environment}):
                 settings = Settings()
