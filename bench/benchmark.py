@@ -410,8 +410,11 @@ def plan_episodes(
     max_sim_time_s: float,
     negative: bool = True,
 ) -> list[EpisodeSpec]:
-    """Every episode of a benchmark, in a deterministic order."""
+    """Every episode of a benchmark, in a deterministic order: house by house, and within
+    a house family by family with every method, so that a run cut short still compares
+    every method on the same episodes."""
     specs: list[EpisodeSpec] = []
+    order: list[tuple[int, int, int, int]] = []
     house_list = house_sets(houses, n_houses, seed)
     groups = list(families) + (["negative"] if negative else [])
     for family in groups:
@@ -423,6 +426,7 @@ def plan_episodes(
                     env = list(m.env)
                     if house_value == "generated":
                         env.append(("COEXPLORE_WORLD__HOUSE_SEED", house_spec.split(":", 1)[1]))
+                    order.append((house_list.index(house_spec), inst, index, len(specs)))
                     specs.append(
                         EpisodeSpec(
                             method=m.name,
@@ -439,7 +443,7 @@ def plan_episodes(
                             start_index=index,
                         )
                     )
-    return specs
+    return [specs[k[-1]] for k in sorted(order)]
 
 
 # -- running --------------------------------------------------------------------------------
