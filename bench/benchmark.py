@@ -751,7 +751,7 @@ def markdown_table(cells: Sequence[Cell], reference: str = "known_map") -> str:
                 f"| {c.counts['expl']} | {c.counts['seq']} | {c.counts['avoid']} "
                 f"| {c.counts['false_accept']} | {c.counts['missed']} "
                 f"| {c.counts['false_infeasible']} | {c.counts['stuck']} "
-                f"| {c.wall_mean_s:.1f} | {c.rtf:.0f}x |"
+                f"| {c.wall_mean_s:.1f} | {c.rtf:.1f}x |"
             )
     return "\n".join(lines)
 

@@ -217,7 +217,7 @@ def main_for(kind: TableKind, argv: Sequence[str]) -> int:
         header = (
             f"# {kind.title}: {set_name}\n\n`{command}`\n\n"
             f"{len(records)} of {len(specs)} episodes, wall {wall:.0f} s on {args.jobs} "
-            f"jobs ({sim / wall if wall > 0 else 0:.0f}x real time in all); "
+            f"jobs ({sim / wall if wall > 0 else 0:.1f}x real time in all); "
             f"revision {summary['versions']['revision']}\n\n"
         )
         (out / "table.md").write_text(header + table + "\n", encoding="utf-8")
