@@ -54,7 +54,9 @@ Point = tuple[float, float]
 _DWELL_EPS_S = 1e-6
 
 
-def _normalise(category: str) -> str:
+def normalise_category(category: str) -> str:
+    """Lower case, single spaces: "Dining  Table" -> "dining table" (the judge and the
+    mission monitor compare categories the same way)."""
     return " ".join(category.split()).lower()
 
 
@@ -100,9 +102,9 @@ def true_trace(
     n = xy.shape[0]
     # Per instance, the length [ticks] of the current stay in range at each tick.
     stays_by_category: dict[str, list[npt.NDArray[np.int64]]] = {}
-    wanted = {_normalise(a.object) for a in atoms.values()}
+    wanted = {normalise_category(a.object) for a in atoms.values()}
     for obj in objects:
-        category = _normalise(obj.category)
+        category = normalise_category(obj.category)
         if category not in wanted:
             continue
         near = polygon_distances(xy, obj.footprint) <= r_visit_m
@@ -111,7 +113,7 @@ def true_trace(
     for atom, spec in atoms.items():
         dwell = float(spec.dwell_s or 0.0)
         held = np.zeros(n, dtype=bool)
-        for stay in stays_by_category.get(_normalise(spec.object), []):
+        for stay in stays_by_category.get(normalise_category(spec.object), []):
             # A stay of k ticks in range has lasted (k - 1) dt seconds.
             held |= (stay > 0) & ((stay - 1) * dt_s + _DWELL_EPS_S >= dwell)
         columns[atom] = held
@@ -206,8 +208,8 @@ def judge(
         if satisfied_tick is None and q in automaton.accepting:
             satisfied_tick = t
         violated = violated or q in blocking
-    present = {_normalise(o.category) for o in objects}
-    allowed = [a for a, spec in atoms.items() if _normalise(spec.object) in present]
+    present = {normalise_category(o.category) for o in objects}
+    allowed = [a for a, spec in atoms.items() if normalise_category(spec.object) in present]
     completable = distance_to_accept(automaton, allowed=allowed)[q] != INF
     still_s, still_since, first_motion = _stand_still(xy, believed, dt_s, params)
     return Judgement(
@@ -249,18 +251,15 @@ def _undetected(
     estimated: Iterable[EstimatedObject],
     radius_m: float,
 ) -> tuple[str, ...]:
-    polarity = atom_polarity(formula)
-    needed = sorted(
-        {_normalise(spec.object) for a, spec in atoms.items() if polarity.get(a, (True,))[0]}
-    )
+    needed = mission_categories(atoms, formula)
     protos = list(estimated)
     missing: list[str] = []
     for category in needed:
-        instances = [o for o in objects if _normalise(o.category) == category]
+        instances = [o for o in objects if normalise_category(o.category) == category]
         if not instances:
             continue  # absent from the house: nothing to detect
         xy = np.array(
-            [[p.x_m, p.y_m] for p in protos if _normalise(p.category) == category],
+            [[p.x_m, p.y_m] for p in protos if normalise_category(p.category) == category],
             dtype=np.float64,
         ).reshape(-1, 2)
         found = xy.shape[0] > 0 and any(
@@ -325,6 +324,7 @@ def causes(
 def mission_categories(atoms: Mapping[str, AtomSpec], formula: Formula) -> tuple[str, ...]:
     """The categories of the atoms that occur positively in φ (those to be found)."""
     polarity = atom_polarity(formula)
-    return tuple(
-        sorted({_normalise(s.object) for a, s in atoms.items() if polarity.get(a, (True,))[0]})
-    )
+    positive = {
+        normalise_category(s.object) for a, s in atoms.items() if polarity.get(a, (True,))[0]
+    }
+    return tuple(sorted(positive))

@@ -45,15 +45,11 @@ from common.ltlf.mission_file import atom_dwell_s, mission_formula, one_object_s
 from common.ltlf.params import MissionParams
 from common.msgs import DfaTransition, Header, MissionSpec, MissionState
 from common.polygon import polygon_distances
+from common.world.judge import normalise_category
 
 MonitorStatus = Literal["running", "accepted", "violated", "infeasible"]
 #: Slack on dwell comparisons [s]: 50 steps of 0.1 s add up to 4.999999999999998 s.
 _DWELL_EPS_S = 1e-6
-
-
-def normalise_category(category: str) -> str:
-    """Lower case, single spaces: "Dining  Table" -> "dining table"."""
-    return " ".join(category.split()).lower()
 
 
 @dataclass(frozen=True)
