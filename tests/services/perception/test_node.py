@@ -135,7 +135,8 @@ async def test_keyframes_to_scene_graph(stub_url: str) -> None:
     assert client.counters["frames_sent"] < frames
     assert len(boxes) == client.counters["frames_sent"]
     assert all(d.room_type for d in boxes)  # the raw answer; the room layer matches it
-    assert any(b.label == "fridge" and b.x1_px > b.x0_px for d in boxes for b in d.detections)
+    labels = {b.label.lower() for d in boxes for b in d.detections if b.x1_px > b.x0_px}
+    assert labels & {"fridge", "refrigerator"}, labels  # the VLM may name a synonym
 
 
 async def test_snapshot_queryable(stub_url: str) -> None:

@@ -42,7 +42,8 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Any]:
         # In-memory subscriptions are immediate: the recorder sees the episode from tick 0.
         recorder = asyncio.create_task(record(net.bus(), path, ROBOT, view=view, stop=stop))
         await asyncio.sleep(0)
-        result = await run_episode(seed=3, network=net)
+        # The full-fidelity path: camera pixels, as coexplore up renders them.
+        result = await run_episode(seed=3, network=net, fast=False)
         await asyncio.sleep(0)  # the recorder takes what is already delivered
         stop.set()
         await recorder
