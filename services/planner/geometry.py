@@ -109,7 +109,8 @@ class PlanningGeometry:
         )
 
     def approach_point(self, x_m: float, y_m: float, within_m: float) -> tuple[float, float] | None:
-        """The cell nearest to (x, y), within ``within_m``, that the robot can reach."""
+        """The cell nearest to (x, y), within ``within_m``, that the robot can reach (one
+        with the comfortable clearance if there is any in range)."""
         info = self.info
         res = info.resolution_m
         reach = math.ceil(within_m / res)
@@ -119,23 +120,24 @@ class PlanningGeometry:
         c0, c1 = max(0, col - reach), min(info.cols, col + reach + 1)
         if r1 <= r0 or c1 <= c0:
             return None
-        rr, cc = np.nonzero(self.reachable[r0:r1, c0:c1])
-        if rr.size == 0:
-            return None
-        xs = info.origin_x_m + (cc + c0 + 0.5) * res
-        ys = info.origin_y_m + (rr + r0 + 0.5) * res
-        d = np.hypot(xs - x_m, ys - y_m)
-        best = int(np.argmin(d))
-        if d[best] > within_m:
-            return None
-        return (float(xs[best]), float(ys[best]))
+        for roomy in (True, False):
+            rr, cc = self._candidates(r0, r1, c0, c1, roomy)
+            if rr.size == 0:
+                continue
+            xs = info.origin_x_m + (cc + c0 + 0.5) * res
+            ys = info.origin_y_m + (rr + r0 + 0.5) * res
+            d = np.hypot(xs - x_m, ys - y_m)
+            best = int(np.argmin(d))
+            if d[best] <= within_m:
+                return (float(xs[best]), float(ys[best]))
+        return None
 
     def approach_footprint(
         self, footprint: Sequence[tuple[float, float]], within_m: float
     ) -> tuple[float, float] | None:
         """A reachable cell within ``within_m`` of the footprint polygon [m]: close to the
-        footprint and, among such, close to the robot (cost d_footprint + d_robot / 4);
-        None if there is none."""
+        footprint and, among such, close to the robot (cost d_footprint + d_robot / 4),
+        with the comfortable clearance if there is any in range; None if there is none."""
         info = self.info
         res = info.resolution_m
         pts = np.asarray(footprint, dtype=np.float64).reshape(-1, 2)
@@ -145,12 +147,26 @@ class PlanningGeometry:
         r1 = min(info.rows, math.ceil((pts[:, 1].max() + within_m - info.origin_y_m) / res) + 1)
         if r1 <= r0 or c1 <= c0:
             return None
-        rr, cc = np.nonzero(self.reachable[r0:r1, c0:c1])
-        if rr.size == 0:
-            return None
+        for roomy in (True, False):
+            rr, cc = self._candidates(r0, r1, c0, c1, roomy)
+            if rr.size == 0:
+                continue
+            spot = self._nearest_in_range(rr + r0, cc + c0, footprint, within_m)
+            if spot is not None:
+                return spot
+        return None
+
+    def _nearest_in_range(
+        self,
+        rows: npt.NDArray[np.intp],
+        cols: npt.NDArray[np.intp],
+        footprint: Sequence[tuple[float, float]],
+        within_m: float,
+    ) -> tuple[float, float] | None:
+        info = self.info
+        res = info.resolution_m
         xy = np.stack(
-            [info.origin_x_m + (cc + c0 + 0.5) * res, info.origin_y_m + (rr + r0 + 0.5) * res],
-            axis=1,
+            [info.origin_x_m + (cols + 0.5) * res, info.origin_y_m + (rows + 0.5) * res], axis=1
         )
         d_fp = polygon_distances(xy, footprint)
         ok = d_fp <= within_m
@@ -160,6 +176,18 @@ class PlanningGeometry:
         d_robot = np.hypot(xy[:, 0] - self.robot_xy_m[0], xy[:, 1] - self.robot_xy_m[1])
         best = int(np.argmin(d_fp + 0.25 * d_robot))
         return (float(xy[best, 0]), float(xy[best, 1]))
+
+    def _candidates(
+        self, r0: int, r1: int, c0: int, c1: int, roomy: bool
+    ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+        """Reachable cells of the window (rows, cols relative to it); with ``roomy`` only
+        those with the comfortable clearance, where the base can stand without grazing
+        what the map drew a few centimetres off (spots are looked for there first)."""
+        window = self.reachable[r0:r1, c0:c1]
+        if roomy:
+            window = window & self.comfortable.nav[r0:r1, c0:c1]
+        rr, cc = np.nonzero(window)
+        return rr, cc
 
     @cached_property
     def reachable(self) -> npt.NDArray[np.bool_]:
