@@ -306,8 +306,29 @@ def main(argv: list[str]) -> int:
         "--quick", action="store_true", help="smaller series, short budgets (< 1 min)"
     )
     parser.add_argument("--json", type=Path, help="write the figures as JSON")
+    parser.add_argument(
+        "--datasets",
+        type=Path,
+        metavar="DIR",
+        help="instead: every *.ltlf / *.mona formula file under DIR, ours against MONA "
+        "(see bench/ltlf_datasets.py)",
+    )
+    parser.add_argument(
+        "--syntax",
+        choices=("auto", "lydia", "ltlf2dfa", "ours"),
+        default="auto",
+        help="dialect of the dataset files (auto: .ltlf lydia, .mona LTLf2DFA)",
+    )
+    parser.add_argument("--timeout", type=float, default=30.0, help="CPU seconds per formula")
+    parser.add_argument("--memory-gb", type=float, default=4.0, help="memory per formula")
+    parser.add_argument("--progress", action="store_true", help="one line per formula")
+    parser.add_argument(
+        "--every", type=int, default=1, help="only every N-th file of the datasets (name order)"
+    )
     args = parser.parse_args(argv)
     quick = bool(args.quick)
+    if args.datasets is not None:
+        return _datasets(args)
 
     budgets = {"ours": 0.5, "ltlf2dfa": 5.0 if quick else 60.0, "mona": 5.0 if quick else 60.0}
     fam_repeats = {"ours": 200, "ltlf2dfa": 3 if quick else 7, "mona": 5 if quick else 11}
@@ -349,6 +370,41 @@ def main(argv: list[str]) -> int:
     result["wall_s"] = time.perf_counter() - t_start
 
     print(render(result))
+    if args.json is not None:
+        args.json.write_text(json.dumps(result, indent=2), encoding="utf-8")
+    return 0
+
+
+def _datasets(args: argparse.Namespace) -> int:
+    from bench import ltlf_datasets
+
+    if not args.datasets.is_dir():
+        print(f"coexplore bench ltlf: --datasets {args.datasets}: not a directory")
+        return 2
+    # --quick: every fourth file, 5 s per formula.
+    timeout_s = min(args.timeout, 5.0) if args.quick else args.timeout
+    families: dict[str, Any] = {}
+    for name, formula in FAMILIES.items():
+        times, n = time_ours(formula, 0.5, 200)
+        mona_t, _mona_n, _ = time_mona(formula, 5.0, 5)
+        families[name] = {"ours_ms": _median_ms(times), "states": n, "mona_ms": _median_ms(mona_t)}
+    result = ltlf_datasets.run(
+        args.datasets,
+        args.syntax,
+        timeout_s,
+        args.memory_gb,
+        4 if args.quick else 1,
+        args.progress,
+    )
+    result["mission_families"] = families
+    print(ltlf_datasets.render(result["summaries"], timeout_s))
+    print("\nmission families (ours: median of repeated compiles; MONA: wall time)")
+    for name, fam in families.items():
+        print(
+            f"  {name:<12} ours {_fmt_ms(fam['ours_ms'])} ms  MONA {_fmt_ms(fam['mona_ms'])} ms"
+            f"  ({fam['states']} states)"
+        )
+    print(f"wall time {result['wall_s']:.0f} s")
     if args.json is not None:
         args.json.write_text(json.dumps(result, indent=2), encoding="utf-8")
     return 0

@@ -4,9 +4,15 @@ Used by the LTLf compiler: BDDs are canonical, so two Boolean functions are equa
 their nodes are the same integer. Nodes ``0`` and ``1`` are the constants; a variable
 with a smaller index is tested closer to the root. A :class:`Bdd` owns its node table
 and operation caches; nothing is shared between instances.
+
+The operations recurse once per variable level (never deeper than the number of
+variables); ``on_grow`` is called every ``grow_step`` new nodes, so a caller can bound
+the time and memory one operation takes (by raising from it).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 FALSE = 0
 TRUE = 1
@@ -16,7 +22,11 @@ _TERMINAL_VAR = 1 << 30
 class Bdd:
     """Node table and Boolean operations."""
 
-    def __init__(self) -> None:
+    def __init__(
+        self, on_grow: Callable[[int], None] | None = None, grow_step: int = 1 << 14
+    ) -> None:
+        self.on_grow = on_grow
+        self.grow_step = grow_step
         self.var: list[int] = [_TERMINAL_VAR, _TERMINAL_VAR]
         self.lo: list[int] = [FALSE, TRUE]
         self.hi: list[int] = [FALSE, TRUE]
@@ -25,6 +35,7 @@ class Bdd:
         self._or: dict[tuple[int, int], int] = {}
         self._not: dict[int, int] = {}
         self._ite: dict[tuple[int, int, int], int] = {}
+        self._restrict: dict[tuple[int, int], int] = {}
 
     def __len__(self) -> int:
         return len(self.var)
@@ -44,6 +55,8 @@ class Bdd:
             self.lo.append(lo)
             self.hi.append(hi)
             self._unique[key] = u
+            if self.on_grow is not None and u % self.grow_step == 0:
+                self.on_grow(u)
         return u
 
     def variable(self, v: int) -> int:
@@ -117,6 +130,36 @@ class Bdd:
             h0, h1 = self._cofactors(h, v)
             r = self.mk(v, self.ite(f0, g0, h0), self.ite(f1, g1, h1))
             self._ite[key] = r
+        return r
+
+    def restrict(self, f: int, care: int) -> int:
+        """A function equal to ``f`` wherever ``care`` holds, usually smaller (the
+        generalised cofactor "restrict" of Coudert & Madre 1990); ``f`` if care is FALSE."""
+        if care in (TRUE, FALSE) or f <= TRUE:
+            return f
+        key = (f, care)
+        r = self._restrict.get(key)
+        if r is None:
+            vf, vc = self.var[f], self.var[care]
+            c0, c1 = self.lo[care], self.hi[care]
+            if vc < vf:  # care tests a variable f does not depend on: quantify it out
+                if c1 == FALSE:
+                    r = self.restrict(f, c0)
+                elif c0 == FALSE:
+                    r = self.restrict(f, c1)
+                else:
+                    r = self.restrict(f, self.or_(c0, c1))
+            else:
+                f0, f1 = self.lo[f], self.hi[f]
+                if vc > vf:
+                    c0 = c1 = care
+                if c0 == FALSE:
+                    r = self.restrict(f1, c1)
+                elif c1 == FALSE:
+                    r = self.restrict(f0, c0)
+                else:
+                    r = self.mk(vf, self.restrict(f0, c0), self.restrict(f1, c1))
+            self._restrict[key] = r
         return r
 
     def _cofactors(self, u: int, v: int) -> tuple[int, int]:

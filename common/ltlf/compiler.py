@@ -23,23 +23,39 @@ De Giacomo & Vardi 2013) carried out symbolically on BDDs:
 4. A state is accepting when its obligations hold at the end of the trace (``N`` false,
    ``WN`` true); the initial state is accepting when φ holds on the empty trace
    (convention of :mod:`common.ltlf.semantics`, the one LTLf2DFA/MONA use).
-5. Moore partition refinement minimises the automaton; the signature of a state is its
+5. Language-equivalent residuals are merged while exploring, not only at the end: a
+   sound, syntactic entailment between obligations (``N(ψ) → N(φ)`` when ψ ⊨ φ, e.g.
+   ``p2 U p3`` ⊨ ``p1 U (p2 U p3)``) gives a constraint C that every reachable
+   assignment of the obligations satisfies, so a residual ``u`` and ``u ∧ C`` accept
+   the same traces; ``u ∧ C`` is the canonical key of a state. ``p1 U (p2 U … pn)``
+   then explores n + 1 states instead of 2^n.
+6. Moore partition refinement minimises the automaton; the signature of a state is its
    transition function with successors replaced by their classes, kept as a reduced
    multi-terminal decision diagram over the atoms, so equal signatures are equal keys.
 
 Transitions are never enumerated over 2^|AP|: the guards come out of the diagrams as
 disjoint cubes.
+
+Nothing recurses on the depth of the formula (the BDD operations recurse on variable
+levels only), and every compilation runs within :class:`common.ltlf.params.CompileLimits`
+(time, explored states, memory growth): past a bound it stops with
+:class:`FormulaTooLarge`.
 """
 
 from __future__ import annotations
 
+import os
+import resource
+import sys
+import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Container, Sequence
 
 from common.ltlf.bdd import FALSE, TRUE, Bdd
 from common.ltlf.dfa import Cube, Dfa, Edge
+from common.ltlf.params import CompileLimits
 from common.ltlf.parser import parse
-from common.ltlf.semantics import holds_on_empty, nnf
+from common.ltlf.semantics import holds_on_empty, nnf, postorder
 from common.ltlf.syntax import (
     Always,
     And,
@@ -58,18 +74,120 @@ from common.ltlf.syntax import (
     atoms_of,
 )
 
+#: BDD nodes [count] beyond which no more entailment clauses are added to C.
+CONSTRAINT_MAX_NODES = 200_000
+#: Automata with at most this many states get merged guards (:func:`merge_cubes`).
+MERGE_MAX_STATES = 64
+
+
+class FormulaTooLarge(ValueError):
+    """A compilation refused at a bound of :class:`CompileLimits` (the message says which)."""
+
+
+_PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
+_STATM: list[int] = []  # an open descriptor of /proc/self/statm, once opened
+
+
+def _rss_bytes() -> int:
+    """Resident memory of this process [bytes] (peak RSS where /proc is missing)."""
+    try:
+        if not _STATM:
+            _STATM.append(os.open("/proc/self/statm", os.O_RDONLY))
+        return int(os.pread(_STATM[0], 128, 0).split()[1]) * _PAGE
+    except (OSError, ValueError, IndexError):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+class _Budget:
+    """Time, state and memory bounds of one compilation."""
+
+    def __init__(self, limits: CompileLimits) -> None:
+        self.limits = limits
+        self.t0 = time.monotonic()
+        self.deadline = self.t0 + limits.max_seconds
+        self.rss0 = _rss_bytes()
+        self.max_growth = limits.max_memory_mb * 2**20
+        self.states = 0
+        self.ticks = 0
+
+    def refuse(self, why: str) -> FormulaTooLarge:
+        elapsed = time.monotonic() - self.t0
+        return FormulaTooLarge(
+            f"formula too large: {self.states} states after {elapsed:.2f} s ({why})"
+        )
+
+    def check(self, _: int = 0) -> None:
+        """Time and memory bounds (called every few states and BDD nodes)."""
+        if time.monotonic() > self.deadline:
+            raise self.refuse(f"time limit {self.limits.max_seconds:g} s")
+        growth = _rss_bytes() - self.rss0
+        if growth > self.max_growth:
+            raise self.refuse(
+                f"memory grew {growth / 2**20:.0f} MiB, limit {self.limits.max_memory_mb:g} MiB"
+            )
+
+    def tick(self) -> None:
+        """One unit of work that may create no node: check the bounds now and then."""
+        self.ticks += 1
+        if self.ticks % 256 == 0:
+            self.check()
+
+    def add_state(self) -> None:
+        self.states += 1
+        if self.states > self.limits.max_states:
+            raise self.refuse(f"state limit {self.limits.max_states}")
+        if self.states % 64 == 0:
+            self.check()
+
+
+#: Obligation kinds: (strong?, formula). Strong: N(ψ), weak: WN(ψ).
+_Obligation = tuple[bool, Formula]
+
+
+def _sufficient(f: Formula, stop: Container[Formula]) -> set[Formula]:
+    """Formulas in ``stop`` that syntactically entail ``f`` by one of the rules
+    ψ ⊨ φ | ψ, ψ ⊨ F ψ, ψ ⊨ φ U ψ, ψ ⊨ φ W ψ, applied until a formula of ``stop`` is
+    reached (the entailments through it follow from its own): a sound
+    under-approximation of ⊨ with O(|f|) members."""
+    out: set[Formula] = set()
+    seen: set[int] = set()
+    stack = list(_weaker_parts(f))
+    while stack:
+        g = stack.pop()
+        if id(g) in seen:
+            continue
+        seen.add(id(g))
+        if g in stop:
+            out.add(g)
+        else:
+            stack.extend(_weaker_parts(g))
+    return out
+
+
+def _weaker_parts(g: Formula) -> tuple[Formula, ...]:
+    if isinstance(g, Or):
+        return g.operands
+    if isinstance(g, Eventually):
+        return (g.operand,)
+    if isinstance(g, Until | WeakUntil):
+        return (g.right,)
+    return ()
+
 
 class _Progression:
     """The symbolic unfoldings of one formula over one atom order."""
 
-    def __init__(self, atoms: Sequence[str]) -> None:
-        self.bdd = Bdd()
+    def __init__(self, atoms: Sequence[str], budget: _Budget) -> None:
+        self.budget = budget
+        self.bdd = Bdd(on_grow=budget.check)
         self.n_atoms = len(atoms)
         self.atom_var = {a: i for i, a in enumerate(atoms)}
-        self._obligation_var: dict[tuple[bool, Formula], int] = {}
-        self._obligations: list[tuple[bool, Formula]] = []
+        self._obligation_var: dict[_Obligation, int] = {}
+        self._obligations: list[_Obligation] = []
         self._unfold: dict[Formula, int] = {}
         self._compose: dict[int, int] = {}
+        self.constraint = TRUE
+        self._canon: dict[int, int] = {}
 
     def obligation(self, strong: bool, f: Formula) -> int:
         key = (strong, f)
@@ -83,11 +201,23 @@ class _Progression:
     def unfold(self, f: Formula) -> int:
         r = self._unfold.get(f)
         if r is None:
-            r = self._unfold_uncached(f)
+            r = postorder(f, self._unfold_needs, self._unfold_build)
+        return r
+
+    def _unfold_needs(self, f: Formula) -> Sequence[Formula]:
+        if isinstance(f, Next | WeakNext) or f in self._unfold:
+            return ()
+        return f.children()
+
+    def _unfold_build(self, f: Formula, value: Callable[[Formula], int]) -> int:
+        r = self._unfold.get(f)
+        if r is None:
+            r = self._unfold_node(f, lambda g: self._unfold[g] if g in self._unfold else value(g))
+            r = self.canonical(r)
             self._unfold[f] = r
         return r
 
-    def _unfold_uncached(self, f: Formula) -> int:
+    def _unfold_node(self, f: Formula, value: Callable[[Formula], int]) -> int:
         b = self.bdd
         if isinstance(f, TrueF):
             return TRUE
@@ -96,41 +226,118 @@ class _Progression:
         if isinstance(f, Atom):
             return b.variable(self.atom_var[f.name])
         if isinstance(f, Not):  # NNF: the operand is an atom
-            return b.neg(self.unfold(f.operand))
+            return b.neg(value(f.operand))
         if isinstance(f, And):
-            return b.and_(self.unfold(f.left), self.unfold(f.right))
+            r = TRUE
+            for g in f.operands:
+                r = b.and_(r, value(g))
+            return r
         if isinstance(f, Or):
-            return b.or_(self.unfold(f.left), self.unfold(f.right))
+            r = FALSE
+            for g in f.operands:
+                r = b.or_(r, value(g))
+            return r
         if isinstance(f, Next):
             return self.obligation(True, f.operand)
         if isinstance(f, WeakNext):
             return self.obligation(False, f.operand)
         if isinstance(f, Eventually):
-            return b.or_(self.unfold(f.operand), self.obligation(True, f))
+            return b.or_(value(f.operand), self.obligation(True, f))
         if isinstance(f, Always):
-            return b.and_(self.unfold(f.operand), self.obligation(False, f))
+            return b.and_(value(f.operand), self.obligation(False, f))
         if isinstance(f, Until):
-            later = b.and_(self.unfold(f.left), self.obligation(True, f))
-            return b.or_(self.unfold(f.right), later)
+            later = b.and_(value(f.left), self.obligation(True, f))
+            return b.or_(value(f.right), later)
         if isinstance(f, Release):
-            later = b.or_(self.unfold(f.left), self.obligation(False, f))
-            return b.and_(self.unfold(f.right), later)
+            later = b.or_(value(f.left), self.obligation(False, f))
+            return b.and_(value(f.right), later)
         if isinstance(f, WeakUntil):
-            later = b.and_(self.unfold(f.left), self.obligation(False, f))
-            return b.or_(self.unfold(f.right), later)
-        raise TypeError(f"not in negation normal form: {f!r}")
+            later = b.and_(value(f.left), self.obligation(False, f))
+            return b.or_(value(f.right), later)
+        raise TypeError(f"not in negation normal form: {type(f).__name__}")
 
-    def compose(self, u: int) -> int:
-        """Unfolding of a residual: each obligation replaced by its operand's unfolding."""
+    def declare_obligations(self, g: Formula) -> None:
+        """Create every obligation ``g`` can raise (before any unfolding)."""
+        seen: set[int] = set()
+        stack = [g]
+        while stack:
+            f = stack.pop()
+            if id(f) in seen:
+                continue
+            seen.add(id(f))
+            if isinstance(f, Next | WeakNext):
+                self.obligation(isinstance(f, Next), f.operand)
+            elif isinstance(f, Eventually | Until):
+                self.obligation(True, f)
+            elif isinstance(f, Always | Release | WeakUntil):
+                self.obligation(False, f)
+            stack.extend(f.children())
+
+    def build_constraint(self) -> None:
+        """C: the entailment clauses between the declared obligations."""
+        by_formula: dict[Formula, list[int]] = {}
+        for (_, f), v in self._obligation_var.items():
+            by_formula.setdefault(f, []).append(v)
         b = self.bdd
-        if u <= TRUE:
+        clauses: list[tuple[int, int]] = []
+        for (strong_b, fb), vb in self._obligation_var.items():
+            for fa in _sufficient(fb, by_formula):
+                for va in by_formula[fa]:
+                    strong_a = self._obligations[va - self.n_atoms][0]
+                    # N(a) -> N(b), N(a) -> WN(b), WN(a) -> WN(b); not WN(a) -> N(b).
+                    if va != vb and (strong_a or not strong_b):
+                        clauses.append((va, vb))
+        c = TRUE
+        for va, vb in sorted(clauses, key=lambda ab: (-max(ab), -min(ab))):
+            c2 = b.and_(c, b.or_(b.neg(b.variable(va)), b.variable(vb)))
+            if len(b) > CONSTRAINT_MAX_NODES:
+                break  # a weaker C is still sound; it only merges fewer states
+            c = c2
+        self.constraint = c
+
+    def canonical(self, u: int) -> int:
+        """``u ∧ C``: the same language as ``u``, and canonical (the key of a state).
+
+        Unfoldings are kept in this form as they are built, so the atom layer of a state
+        never holds more distinct residuals than there are distinct languages C tells
+        apart (for ``p1 U (p2 U … pn)``: n, instead of 2^n)."""
+        if self.constraint == TRUE:
             return u
-        r = self._compose.get(u)
+        r = self._canon.get(u)
         if r is None:
-            _, f = self._obligations[b.var[u] - self.n_atoms]
-            r = b.ite(self.unfold(f), self.compose(b.hi[u]), self.compose(b.lo[u]))
-            self._compose[u] = r
+            self.budget.tick()
+            r = self.bdd.and_(u, self.constraint)
+            self._canon[u] = r
         return r
+
+    def successor(self, u: int) -> int:
+        """The unfolding of the state whose key is ``u``: composed from ``u`` restricted
+        to C (equal to ``u`` wherever C holds, and free of C's own clauses)."""
+        return self.compose(self.bdd.restrict(u, self.constraint))
+
+    def compose(self, root: int) -> int:
+        """Unfolding of a residual: each obligation replaced by its operand's unfolding."""
+        b, memo = self.bdd, self._compose
+        if root <= TRUE:
+            return root
+        stack = [root]
+        while stack:
+            u = stack[-1]
+            if u in memo:
+                stack.pop()
+                continue
+            hi, lo = b.hi[u], b.lo[u]
+            pending = [w for w in (hi, lo) if w > TRUE and w not in memo]
+            if pending:
+                stack.extend(pending)
+                continue
+            stack.pop()
+            self.budget.tick()
+            _, f = self._obligations[b.var[u] - self.n_atoms]
+            chi = hi if hi <= TRUE else memo[hi]
+            clo = lo if lo <= TRUE else memo[lo]
+            memo[u] = self.canonical(b.ite(self.unfold(f), chi, clo))
+        return memo[root]
 
     def final(self, u: int) -> bool:
         """Whether a residual holds at the end of the trace (N false, WN true)."""
@@ -159,65 +366,92 @@ class _Progression:
         return list(found)
 
 
-class _Multiterminal:
-    """Reduced decision diagrams over the atoms with integer leaves (-1 - class)."""
+class _AtomLayer:
+    """The atom layers of all states' unfoldings as one DAG, children before parents.
 
-    def __init__(self) -> None:
-        self.nodes: list[tuple[int, int, int]] = []
-        self._unique: dict[tuple[int, int, int], int] = {}
+    Node k is ``(var[k], lo[k], hi[k])``; a child ``c < 0`` is the leaf of state
+    ``-1 - c``. Relabelling the leaves by class gives each state's signature.
+    """
 
-    def mk(self, v: int, lo: int, hi: int) -> int:
-        if lo == hi:
-            return lo
-        key = (v, lo, hi)
-        u = self._unique.get(key)
-        if u is None:
-            u = len(self.nodes)
-            self.nodes.append(key)
-            self._unique[key] = u
-        return u
+    def __init__(self, prog: _Progression, roots: Sequence[int], leaf_state: dict[int, int]):
+        b, n = prog.bdd, prog.n_atoms
+        index: dict[int, int] = {}
+        self.var: list[int] = []
+        self.lo: list[int] = []
+        self.hi: list[int] = []
 
-
-def _relabel(
-    prog: _Progression,
-    roots: Sequence[int],
-    leaf_class: dict[int, int],
-) -> tuple[_Multiterminal, list[int]]:
-    """Each root's atom layer with residual leaves replaced by their class."""
-    b, n = prog.bdd, prog.n_atoms
-    mt = _Multiterminal()
-    memo: dict[int, int] = {}
-
-    def go(u: int) -> int:
-        r = memo.get(u)
-        if r is None:
+        def ref(u: int) -> int:
             if u <= TRUE or b.var[u] >= n:
-                r = -1 - leaf_class[u]
-            else:
-                r = mt.mk(b.var[u], go(b.lo[u]), go(b.hi[u]))
-            memo[u] = r
-        return r
+                return -1 - leaf_state[u]
+            return index[u]
 
-    return mt, [go(root) for root in roots]
+        for root in roots:
+            stack = [root]
+            while stack:
+                u = stack[-1]
+                if u in index or u <= TRUE or b.var[u] >= n:
+                    stack.pop()
+                    continue
+                pending = [
+                    w for w in (b.hi[u], b.lo[u]) if w > TRUE and b.var[w] < n and w not in index
+                ]
+                if pending:
+                    stack.extend(pending)
+                    continue
+                stack.pop()
+                index[u] = len(self.var)
+                self.var.append(b.var[u])
+                self.lo.append(ref(b.lo[u]))
+                self.hi.append(ref(b.hi[u]))
+        self.roots = [ref(r) for r in roots]
+
+    def signatures(self, classes: Sequence[int]) -> tuple[list[int], list[tuple[int, int, int]]]:
+        """Each state's transition function with targets replaced by their class: a
+        reduced diagram, so equal functions are equal integers (leaves ``-1 - class``)."""
+        unique: dict[tuple[int, int, int], int] = {}
+        nodes: list[tuple[int, int, int]] = []
+        lab: list[int] = []
+        var, lo, hi = self.var, self.lo, self.hi
+        for k in range(len(var)):
+            a, c = lo[k], hi[k]
+            a = lab[a] if a >= 0 else -1 - classes[-1 - a]
+            c = lab[c] if c >= 0 else -1 - classes[-1 - c]
+            if a == c:
+                lab.append(a)
+                continue
+            key = (var[k], a, c)
+            u = unique.get(key)
+            if u is None:
+                u = len(nodes)
+                nodes.append(key)
+                unique[key] = u
+            lab.append(u)
+        sigs = [lab[r] if r >= 0 else -1 - classes[-1 - r] for r in self.roots]
+        return sigs, nodes
 
 
-def _paths(mt: _Multiterminal, root: int, n_atoms: int) -> dict[int, list[Cube]]:
+#: A work item that only restores a cube entry on the way back up.
+_RESET = -(1 << 62)
+
+
+def _paths(nodes: Sequence[tuple[int, int, int]], root: int, n: int) -> dict[int, list[Cube]]:
     """Leaf class -> disjoint cubes of the paths reaching it, false branches first."""
     out: dict[int, list[Cube]] = {}
-    cube = [-1] * n_atoms
-
-    def go(u: int) -> None:
+    cube = [-1] * n
+    stack: list[tuple[int, int, int]] = [(root, -1, 0)]
+    while stack:
+        u, var, val = stack.pop()
+        if var >= 0:
+            cube[var] = val
+        if u == _RESET:
+            continue
         if u < 0:
             out.setdefault(-1 - u, []).append(tuple(cube))
-            return
-        v, lo, hi = mt.nodes[u]
-        cube[v] = 0
-        go(lo)
-        cube[v] = 1
-        go(hi)
-        cube[v] = -1
-
-    go(root)
+            continue
+        v, lo, hi = nodes[u]
+        stack.append((_RESET, v, -1))
+        stack.append((hi, v, 1))
+        stack.append((lo, v, 0))
     return out
 
 
@@ -225,87 +459,120 @@ def merge_cubes(cubes: Sequence[Cube], limit: int = 64) -> tuple[Cube, ...]:
     """A smaller cover of the same symbols: adjacent cubes merged, subsumed ones dropped.
 
     Two cubes that differ in one fixed entry merge into one with -1 there (the consensus
-    step of Quine-McCluskey); repeated to a fixed point. Covers larger than ``limit``
-    are returned unchanged (the result is a readability aid, not a minimum).
+    step of Quine-McCluskey), found by hashing each cube with that entry blanked (only
+    entries where the cubes differ are tried); repeated to a fixed point. Covers larger
+    than ``limit`` are returned unchanged (the result is a readability aid, not a
+    minimum).
     """
     if len(cubes) == 1:
         return (cubes[0],)
-    current = list(dict.fromkeys(cubes))
+    current = set(cubes)
     if len(current) > limit:
-        return tuple(current)
+        return tuple(dict.fromkeys(cubes))
     changed = True
-    while changed:
+    while changed and len(current) > 1:
         changed = False
-        for i in range(len(current)):
-            for j in range(i + 1, len(current)):
-                a, b = current[i], current[j]
-                diff = [k for k in range(len(a)) if a[k] != b[k]]
-                if len(diff) == 1 and a[diff[0]] != -1 and b[diff[0]] != -1:
-                    merged = list(a)
-                    merged[diff[0]] = -1
-                    current[i] = tuple(merged)
-                    del current[j]
+        width = len(next(iter(current)))
+        varying = [k for k in range(width) if len({c[k] for c in current}) > 1]
+        for k in varying:
+            groups: dict[Cube, Cube] = {}
+            for c in list(current):
+                if c[k] == -1:
+                    continue
+                blank = (*c[:k], -1, *c[k + 1 :])
+                other = groups.get(blank)
+                if other is None:
+                    groups[blank] = c
+                elif other != c and other in current and c in current:
+                    current.discard(other)
+                    current.discard(c)
+                    current.add(blank)
                     changed = True
-                    break
-            if changed:
-                break
-        current = [
-            c
-            for k, c in enumerate(current)
-            if not any(k != m and _subsumes(d, c) for m, d in enumerate(current))
-        ]
-    return tuple(current)
+    ordered = sorted(current, key=lambda c: tuple(2 if x == -1 else x for x in c))
+    ordered = [c for c in ordered if not any(_subsumes(d, c) for d in ordered)]
+    return tuple(ordered)
 
 
 def _subsumes(big: Cube, small: Cube) -> bool:
     return big != small and all(x == -1 or x == y for x, y in zip(big, small, strict=True))
 
 
-def compile_ltlf(formula: Formula | str, atoms: Sequence[str] | None = None) -> Dfa:
+def compile_ltlf(
+    formula: Formula | str,
+    atoms: Sequence[str] | None = None,
+    *,
+    limits: CompileLimits | None = None,
+) -> Dfa:
     """The minimal complete DFA of an LTLf formula (finite-trace semantics).
 
     ``atoms`` fixes the alphabet and the order of cube entries; by default the formula's
     atoms in order of first occurrence. Atoms listed but absent from the formula are
     don't-cares. States are numbered breadth-first from the initial state 0.
+    ``limits`` bounds the work (default :class:`CompileLimits`); past a bound the
+    compilation stops with :class:`FormulaTooLarge`.
     """
+    budget = _Budget(limits if limits is not None else CompileLimits())
     f = parse(formula) if isinstance(formula, str) else formula
-    alphabet = tuple(atoms) if atoms is not None else atoms_of(f)
+    own = atoms_of(f)
+    alphabet = tuple(atoms) if atoms is not None else own
     if len(set(alphabet)) != len(alphabet):
         raise ValueError(f"repeated atoms in {alphabet}")
-    missing = [a for a in atoms_of(f) if a not in alphabet]
+    missing = [a for a in own if a not in alphabet]
     if missing:
         raise ValueError(f"formula atoms {missing} are not in the alphabet {list(alphabet)}")
+    old_limit = sys.getrecursionlimit()
+    try:
+        return _compile(f, alphabet, budget, old_limit)
+    except MemoryError:
+        raise budget.refuse("out of memory") from None
+    except RecursionError:
+        raise budget.refuse("too many BDD variables for the interpreter's stack") from None
+    finally:
+        sys.setrecursionlimit(old_limit)
 
-    prog = _Progression(alphabet)
+
+def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit: int) -> Dfa:
+    prog = _Progression(alphabet, budget)
     g = nnf(f)
-    # State 0 is the formula itself; the others are residual BDD nodes.
+    prog.declare_obligations(g)
+    # BDD operations recurse once per variable level.
+    sys.setrecursionlimit(max(base_limit, 3 * (len(alphabet) + len(prog._obligations)) + 1000))
+    prog.build_constraint()
+    # State 0 is the formula itself; the others are residuals, keyed by u ∧ C.
     roots: list[int] = [prog.unfold(g)]
     final: list[bool] = [holds_on_empty(f)]
-    residual_state: dict[int, int] = {}
+    budget.add_state()
+    state_of: dict[int, int] = {}
+    leaf_state: dict[int, int] = {}
     i = 0
     while i < len(roots):
         for u in prog.cut(roots[i]):
-            if u not in residual_state:
-                residual_state[u] = len(roots)
-                roots.append(prog.compose(u))
+            if u in leaf_state:
+                continue
+            key = prog.canonical(u)
+            s = state_of.get(key)
+            if s is None:
+                budget.add_state()
+                s = state_of[key] = len(roots)
+                roots.append(prog.successor(key))
                 final.append(prog.final(u))
+            leaf_state[u] = s
         i += 1
 
+    layer = _AtomLayer(prog, roots, leaf_state)
     # Moore refinement.
     classes = [1 if acc else 0 for acc in final]
     n_classes = len(set(classes))
     while True:
-        leaf_class = {u: classes[s] for u, s in residual_state.items()}
-        _, sigs = _relabel(prog, roots, leaf_class)
+        sigs, _ = layer.signatures(classes)
         index: dict[tuple[int, int], int] = {}
-        new = [index.setdefault((classes[s], sigs[s]), len(index)) for s in range(len(roots))]
-        classes = new
+        classes = [index.setdefault((classes[s], sigs[s]), len(index)) for s in range(len(roots))]
+        budget.tick()
         if len(index) == n_classes:
             break
         n_classes = len(index)
 
-    leaf_class = {u: classes[s] for u, s in residual_state.items()}
-    mt, sigs = _relabel(prog, roots, leaf_class)
+    sigs, nodes = layer.signatures(classes)
     representative: dict[int, int] = {}
     for s, c in enumerate(classes):
         representative.setdefault(c, s)
@@ -316,7 +583,7 @@ def compile_ltlf(formula: Formula | str, atoms: Sequence[str] | None = None) -> 
     queue = deque([classes[0]])
     while queue:
         c = queue.popleft()
-        paths[c] = _paths(mt, sigs[representative[c]], len(alphabet))
+        paths[c] = _paths(nodes, sigs[representative[c]], len(alphabet))
         for target in paths[c]:
             if target not in order:
                 order[target] = len(order)
@@ -324,9 +591,14 @@ def compile_ltlf(formula: Formula | str, atoms: Sequence[str] | None = None) -> 
 
     edges: list[tuple[Edge, ...]] = [()] * len(order)
     accepting: set[int] = set()
+    # Guards of mission-sized automata are merged for reading; larger ones keep the
+    # disjoint path cubes of the diagram (as MONA prints them).
+    tidy = len(order) <= MERGE_MAX_STATES
     for c, q in order.items():
         out = sorted(paths[c].items(), key=lambda item: order[item[0]])
-        edges[q] = tuple(Edge(order[t], merge_cubes(cubes)) for t, cubes in out)
+        edges[q] = tuple(
+            Edge(order[t], merge_cubes(cubes) if tidy else tuple(cubes)) for t, cubes in out
+        )
         if final[representative[c]]:
             accepting.add(q)
     return Dfa(atoms=alphabet, initial=0, accepting=frozenset(accepting), edges=tuple(edges))

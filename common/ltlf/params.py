@@ -1,8 +1,24 @@
-"""Parameters of mission monitoring (paper §V "Mission monitoring")."""
+"""Parameters of mission monitoring (paper §V "Mission monitoring") and the bounds of
+the LTLf compiler (paper §IV-B)."""
 
 from __future__ import annotations
 
 from pydantic import BaseModel, ConfigDict, Field
+
+
+class CompileLimits(BaseModel):
+    """What one LTLf -> DFA compilation may use before it is refused
+    (:class:`common.ltlf.compiler.FormulaTooLarge`). The checks run inside the compiler,
+    often enough that a refusal comes within a few milliseconds of the bound."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    #: Wall-clock time [s] of one compilation.
+    max_seconds: float = Field(default=30.0, gt=0.0)
+    #: States [count] explored (before minimisation).
+    max_states: int = Field(default=200_000, ge=1)
+    #: Growth of the process's resident memory [MiB] during one compilation.
+    max_memory_mb: float = Field(default=4096.0, gt=0.0)
 
 
 class MissionParams(BaseModel):
@@ -25,3 +41,8 @@ class MissionParams(BaseModel):
     #: target) after which a running mission is declared infeasible: the objects it still
     #: needs are mapped but cannot be reached (often a misdetection). At 2 Hz, 10 is 5 s.
     stuck_plans: int = Field(default=10, ge=1)
+    #: Bounds of compiling a mission formula: a mission beyond them is rejected, so the
+    #: mission service never blocks its event loop for long or runs out of memory.
+    compile_limits: CompileLimits = CompileLimits(
+        max_seconds=2.0, max_states=20_000, max_memory_mb=512.0
+    )

@@ -12,19 +12,19 @@ textbook non-empty semantics. For a monitor the empty trace is "before the first
 observation", and the mission monitor only reports a verdict after its first step.
 
 :func:`holds` evaluates a formula directly on a trace; it is the reference the DFA
-compiler is tested against, not something the robot runs.
+compiler is tested against, not something the robot runs. Every function here walks the
+formula with explicit stacks (no recursion on its depth).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from functools import cache
+from collections.abc import Callable, Hashable, Sequence
+from typing import TypeVar
 
 from common.ltlf.syntax import (
     Always,
     And,
     Atom,
-    Binary,
     Eventually,
     FalseF,
     Formula,
@@ -35,18 +35,60 @@ from common.ltlf.syntax import (
     Or,
     Release,
     TrueF,
-    Unary,
     Until,
     WeakNext,
     WeakUntil,
+    conjunction,
+    disjunction,
 )
 
 Symbol = frozenset[str]
 Trace = Sequence[Symbol]
+K = TypeVar("K", bound=Hashable)
+V = TypeVar("V")
 
 
-def holds_on_empty(f: Formula) -> bool:
-    """Truth value of ``f`` on the empty trace (see the module docstring)."""
+def postorder(
+    root: K,
+    needs: Callable[[K], Sequence[K]],
+    build: Callable[[K, Callable[[K], V]], V],
+    key: Callable[[K], Hashable] = id,
+) -> V:
+    """Bottom-up evaluation without recursion: ``build(k, value_of)`` runs once per
+    distinct ``key(k)`` (by default the object's identity) after every item of
+    ``needs(k)`` has its value."""
+    # Post-order of the distinct items: children before parents.
+    order: list[K] = []
+    seen: set[Hashable] = set()
+    stack: list[tuple[K, bool]] = [(root, False)]
+    while stack:
+        item, done = stack.pop()
+        if done:
+            order.append(item)
+            continue
+        k = key(item)
+        if k in seen:
+            continue
+        seen.add(k)
+        stack.append((item, True))
+        for child in needs(item):
+            if key(child) not in seen:
+                stack.append((child, False))
+    values: dict[Hashable, V] = {}
+
+    def value_of(item: K) -> V:
+        return values[key(item)]
+
+    for item in order:
+        values[key(item)] = build(item, value_of)
+    return values[key(root)]
+
+
+def _children(f: Formula) -> Sequence[Formula]:
+    return f.children()
+
+
+def _empty_value(f: Formula, value: Callable[[Formula], bool]) -> bool:
     if isinstance(f, TrueF):
         return True
     if isinstance(f, FalseF | Atom | Next | Eventually | Until):
@@ -54,74 +96,133 @@ def holds_on_empty(f: Formula) -> bool:
     if isinstance(f, WeakNext | Always | Release | WeakUntil):
         return True
     if isinstance(f, Not):
-        return not holds_on_empty(f.operand)
+        return not value(f.operand)
     if isinstance(f, And):
-        return holds_on_empty(f.left) and holds_on_empty(f.right)
+        return all(value(g) for g in f.operands)
     if isinstance(f, Or):
-        return holds_on_empty(f.left) or holds_on_empty(f.right)
+        return any(value(g) for g in f.operands)
     if isinstance(f, Implies):
-        return (not holds_on_empty(f.left)) or holds_on_empty(f.right)
+        return (not value(f.left)) or value(f.right)
     if isinstance(f, Iff):
-        return holds_on_empty(f.left) == holds_on_empty(f.right)
-    raise TypeError(f"not a formula: {f!r}")
+        return value(f.left) == value(f.right)
+    raise TypeError(f"not a formula: {type(f).__name__}")
+
+
+def holds_on_empty(f: Formula) -> bool:
+    """Truth value of ``f`` on the empty trace (see the module docstring)."""
+    if isinstance(f, TrueF | FalseF | Atom | Next | Eventually | Until):
+        return isinstance(f, TrueF)
+    if isinstance(f, WeakNext | Always | Release | WeakUntil):
+        return True
+    return postorder(f, _children, _empty_value)
 
 
 def holds(f: Formula, trace: Trace) -> bool:
-    """Whether ``trace`` satisfies ``f`` (evaluated at position 0)."""
+    """Whether ``trace`` satisfies ``f`` (evaluated at position 0).
+
+    Dynamic programming over positions: each distinct subformula gets its truth values
+    at positions ``0 .. n`` (n: the empty suffix), computed from the last position back.
+    """
     n = len(trace)
 
-    @cache
-    def sat(g: Formula, i: int) -> bool:
-        if i == n:
-            return holds_on_empty(g)
-        if isinstance(g, TrueF):
-            return True
-        if isinstance(g, FalseF):
-            return False
+    def build(g: Formula, value: Callable[[Formula], list[bool]]) -> list[bool]:
+        out = [False] * (n + 1)
+        out[n] = _empty_value(g, lambda c: value(c)[n])
+        if isinstance(g, TrueF | FalseF):
+            return [isinstance(g, TrueF)] * n + [out[n]]
         if isinstance(g, Atom):
-            return g.name in trace[i]
+            return [g.name in trace[i] for i in range(n)] + [out[n]]
         if isinstance(g, Not):
-            return not sat(g.operand, i)
-        if isinstance(g, And):
-            return sat(g.left, i) and sat(g.right, i)
-        if isinstance(g, Or):
-            return sat(g.left, i) or sat(g.right, i)
-        if isinstance(g, Implies):
-            return (not sat(g.left, i)) or sat(g.right, i)
-        if isinstance(g, Iff):
-            return sat(g.left, i) == sat(g.right, i)
-        if isinstance(g, Next):
-            return i + 1 < n and sat(g.operand, i + 1)
-        if isinstance(g, WeakNext):
-            return i + 1 >= n or sat(g.operand, i + 1)
-        if isinstance(g, Eventually):
-            return any(sat(g.operand, j) for j in range(i, n))
-        if isinstance(g, Always):
-            return all(sat(g.operand, j) for j in range(i, n))
-        if isinstance(g, Until):
-            for j in range(i, n):
-                if sat(g.right, j):
-                    return True
-                if not sat(g.left, j):
-                    return False
-            return False
-        if isinstance(g, Release):
-            for j in range(i, n):
-                if not sat(g.right, j):
-                    return False
-                if sat(g.left, j):
-                    return True
-            return True
-        if isinstance(g, WeakUntil):
-            for j in range(i, n):
-                if sat(g.right, j):
-                    return True
-                if not sat(g.left, j):
-                    return False
-            return True
-        raise TypeError(f"not a formula: {g!r}")
+            v = value(g.operand)
+            return [not x for x in v[:n]] + [out[n]]
+        if isinstance(g, And | Or):
+            vs = [value(c) for c in g.operands]
+            agg = all if isinstance(g, And) else any
+            return [agg(v[i] for v in vs) for i in range(n)] + [out[n]]
+        if isinstance(g, Implies | Iff):
+            lv, rv = value(g.left), value(g.right)
+            if isinstance(g, Implies):
+                return [(not lv[i]) or rv[i] for i in range(n)] + [out[n]]
+            return [lv[i] == rv[i] for i in range(n)] + [out[n]]
+        if isinstance(g, Next | WeakNext):
+            v = value(g.operand)
+            for i in range(n):
+                out[i] = v[i + 1] if i + 1 < n else isinstance(g, WeakNext)
+            return out
+        if isinstance(g, Eventually | Always):
+            v = value(g.operand)
+            for i in range(n - 1, -1, -1):
+                later = out[i + 1]
+                out[i] = (v[i] or later) if isinstance(g, Eventually) else (v[i] and later)
+            return out
+        if isinstance(g, Until | Release | WeakUntil):
+            lv, rv = value(g.left), value(g.right)
+            for i in range(n - 1, -1, -1):
+                later = out[i + 1]
+                if isinstance(g, Release):
+                    out[i] = rv[i] and (lv[i] or later)
+                else:
+                    out[i] = rv[i] or (lv[i] and later)
+            return out
+        raise TypeError(f"not a formula: {type(g).__name__}")
 
-    return sat(f, 0)
+    return postorder(f, _children, build)[0]
+
+
+_NnfKey = tuple[Formula, bool]
+
+
+def _nnf_key(key: _NnfKey) -> tuple[int, bool]:
+    return id(key[0]), key[1]
+
+
+def _nnf_needs(key: _NnfKey) -> Sequence[_NnfKey]:
+    f, neg = key
+    if isinstance(f, Not):
+        return [(f.operand, not neg)]
+    if isinstance(f, Implies):
+        return [(f.left, not neg), (f.right, neg)]
+    if isinstance(f, Iff):
+        return [(f.left, False), (f.left, True), (f.right, False), (f.right, True)]
+    return [(c, neg) for c in f.children()]
+
+
+def _nnf_build(key: _NnfKey, value: Callable[[_NnfKey], Formula]) -> Formula:
+    f, neg = key
+    if isinstance(f, TrueF | FalseF):
+        return FalseF() if isinstance(f, TrueF) == neg else TrueF()
+    if isinstance(f, Atom):
+        return Not(f) if neg else f
+    if isinstance(f, Not):
+        return value((f.operand, not neg))
+    if isinstance(f, And | Or):
+        ops = [value((c, neg)) for c in f.operands]
+        return disjunction(ops) if isinstance(f, And) == neg else conjunction(ops)
+    if isinstance(f, Implies):
+        left, right = value((f.left, not neg)), value((f.right, neg))
+        return And(left, right) if neg else Or(left, right)
+    if isinstance(f, Iff):
+        lp, ln = value((f.left, False)), value((f.left, True))
+        rp, rn = value((f.right, False)), value((f.right, True))
+        if neg:
+            return And(Or(ln, rn), Or(lp, rp))
+        return Or(And(lp, rp), And(ln, rn))
+    if isinstance(f, Next | WeakNext):
+        op = value((f.operand, neg))
+        return (WeakNext if isinstance(f, Next) == neg else Next)(op)
+    if isinstance(f, Eventually | Always):
+        op = value((f.operand, neg))
+        cls = Always if isinstance(f, Eventually) == neg else Eventually
+        return op if type(op) is cls else cls(op)  # F F f = F f, G G f = G f
+    if isinstance(f, Until | Release):
+        left, right = value((f.left, neg)), value((f.right, neg))
+        return (Release if isinstance(f, Until) == neg else Until)(left, right)
+    if isinstance(f, WeakUntil):
+        left, right = value((f.left, neg)), value((f.right, neg))
+        if not neg:
+            return WeakUntil(left, right)
+        return Until(right, And(left, right))
+    raise TypeError(f"not a formula: {type(f).__name__}")
 
 
 def nnf(f: Formula, negate: bool = False) -> Formula:
@@ -129,40 +230,10 @@ def nnf(f: Formula, negate: bool = False) -> Formula:
 
     Uses the LTLf dualities ``!X f = WX !f``, ``!F f = G !f``, ``!(f U g) = !f R !g``
     and ``!(f W g) = !g U (!f & !g)``, which hold on finite traces (and on the empty
-    trace under the convention of :func:`holds_on_empty`).
+    trace under the convention of :func:`holds_on_empty`), and the idempotence of ``F``
+    and ``G`` (``F F f = F f``).
     """
-    if isinstance(f, TrueF):
-        return FalseF() if negate else f
-    if isinstance(f, FalseF):
-        return TrueF() if negate else f
-    if isinstance(f, Atom):
-        return Not(f) if negate else f
-    if isinstance(f, Not):
-        return nnf(f.operand, not negate)
-    if isinstance(f, And | Or):
-        left, right = nnf(f.left, negate), nnf(f.right, negate)
-        return (Or if isinstance(f, And) == negate else And)(left, right)
-    if isinstance(f, Implies):
-        return nnf(Or(Not(f.left), f.right), negate)
-    if isinstance(f, Iff):
-        both = And(f.left, f.right)
-        neither = And(Not(f.left), Not(f.right))
-        return nnf(Or(both, neither), negate)
-    if isinstance(f, Next | WeakNext):
-        cls: type[Unary] = (WeakNext if isinstance(f, Next) else Next) if negate else type(f)
-        return cls(nnf(f.operand, negate))
-    if isinstance(f, Eventually | Always):
-        cls = (Always if isinstance(f, Eventually) else Eventually) if negate else type(f)
-        return cls(nnf(f.operand, negate))
-    if isinstance(f, Until | Release):
-        bcls: type[Binary] = (Release if isinstance(f, Until) else Until) if negate else type(f)
-        return bcls(nnf(f.left, negate), nnf(f.right, negate))
-    if isinstance(f, WeakUntil):
-        if not negate:
-            return WeakUntil(nnf(f.left), nnf(f.right))
-        not_left, not_right = nnf(f.left, True), nnf(f.right, True)
-        return Until(not_right, And(not_left, not_right))
-    raise TypeError(f"not a formula: {f!r}")
+    return postorder((f, negate), _nnf_needs, _nnf_build, _nnf_key)
 
 
 def atom_polarity(f: Formula) -> dict[str, tuple[bool, bool]]:
@@ -172,9 +243,13 @@ def atom_polarity(f: Formula) -> dict[str, tuple[bool, bool]]:
     constraint to respect on entry (τ = 0, paper §V "Mission monitoring").
     """
     result: dict[str, tuple[bool, bool]] = {}
+    seen: set[int] = set()
     stack: list[Formula] = [nnf(f)]
     while stack:
         g = stack.pop()
+        if id(g) in seen:
+            continue
+        seen.add(id(g))
         if isinstance(g, Atom):
             _, neg = result.get(g.name, (False, False))
             result[g.name] = (True, neg)
@@ -182,8 +257,6 @@ def atom_polarity(f: Formula) -> dict[str, tuple[bool, bool]]:
             assert isinstance(g.operand, Atom)
             pos, _ = result.get(g.operand.name, (False, False))
             result[g.operand.name] = (pos, True)
-        elif isinstance(g, Unary):
-            stack.append(g.operand)
-        elif isinstance(g, Binary):
-            stack.extend((g.left, g.right))
+        else:
+            stack.extend(g.children())
     return result

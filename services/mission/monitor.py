@@ -146,7 +146,7 @@ class MissionModel:
     def from_spec(cls, spec: MissionSpec, params: MissionParams) -> MissionModel:
         """Compile the mission (ValueError / LtlfSyntaxError on a bad formula)."""
         formula = mission_formula(spec)
-        dfa = compile_ltlf(formula, tuple(spec.atoms))
+        dfa = compile_ltlf(formula, tuple(spec.atoms), limits=params.compile_limits)
         dwell = atom_dwell_s(spec, params.tau_visit_s)
         margin = params.dwell_margin_s
         props = {

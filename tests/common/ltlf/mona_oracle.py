@@ -21,14 +21,17 @@ import re
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from common.ltlf.semantics import postorder
 from common.ltlf.syntax import (
     Always,
     Binary,
     Formula,
+    Nary,
     Not,
     Or,
     Unary,
@@ -41,16 +44,21 @@ MONA = shutil.which("mona")
 
 
 def expand_weak_until(f: Formula) -> Formula:
-    if isinstance(f, WeakUntil):
-        left, right = expand_weak_until(f.left), expand_weak_until(f.right)
-        return Or(Until(left, right), Always(left))
-    if isinstance(f, Not):
-        return Not(expand_weak_until(f.operand))
-    if isinstance(f, Unary):
-        return type(f)(expand_weak_until(f.operand))
-    if isinstance(f, Binary):
-        return type(f)(expand_weak_until(f.left), expand_weak_until(f.right))
-    return f
+    def build(g: Formula, value: Callable[[Formula], Formula]) -> Formula:
+        if isinstance(g, WeakUntil):
+            left, right = value(g.left), value(g.right)
+            return Or(Until(left, right), Always(left))
+        if isinstance(g, Not):
+            return Not(value(g.operand))
+        if isinstance(g, Unary):
+            return type(g)(value(g.operand))
+        if isinstance(g, Nary):
+            return type(g)(*(value(c) for c in g.operands))
+        if isinstance(g, Binary):
+            return type(g)(value(g.left), value(g.right))
+        return g
+
+    return postorder(f, lambda g: g.children(), build)
 
 
 @functools.cache
