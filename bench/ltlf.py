@@ -393,7 +393,7 @@ def _datasets(args: argparse.Namespace) -> int:
         args.syntax,
         timeout_s,
         args.memory_gb,
-        4 if args.quick else 1,
+        4 if args.quick else args.every,
         args.progress,
     )
     result["mission_families"] = families

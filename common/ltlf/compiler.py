@@ -184,10 +184,14 @@ class _Progression:
         self.atom_var = {a: i for i, a in enumerate(atoms)}
         self._obligation_var: dict[_Obligation, int] = {}
         self._obligations: list[_Obligation] = []
-        self._unfold: dict[Formula, int] = {}
+        # Unfoldings by node identity (equal subtrees get equal BDDs anyway); the nodes
+        # are kept alive so that identities are not reused.
+        self._unfold: dict[int, int] = {}
+        self._keep: list[Formula] = []
         self._compose: dict[int, int] = {}
         self.constraint = TRUE
         self._canon: dict[int, int] = {}
+        self._cut_seen: set[int] = set()
 
     def obligation(self, strong: bool, f: Formula) -> int:
         key = (strong, f)
@@ -199,23 +203,27 @@ class _Progression:
         return self.bdd.variable(v)
 
     def unfold(self, f: Formula) -> int:
-        r = self._unfold.get(f)
+        r = self._unfold.get(id(f))
         if r is None:
             r = postorder(f, self._unfold_needs, self._unfold_build)
         return r
 
     def _unfold_needs(self, f: Formula) -> Sequence[Formula]:
-        if isinstance(f, Next | WeakNext) or f in self._unfold:
+        if isinstance(f, Next | WeakNext):
             return ()
-        return f.children()
+        return [g for g in f.children() if id(g) not in self._unfold]
 
-    def _unfold_build(self, f: Formula, value: Callable[[Formula], int]) -> int:
-        r = self._unfold.get(f)
+    def _unfold_build(self, f: Formula, _: Callable[[Formula], int]) -> int:
+        key = id(f)
+        r = self._unfold.get(key)
         if r is None:
-            r = self._unfold_node(f, lambda g: self._unfold[g] if g in self._unfold else value(g))
-            r = self.canonical(r)
-            self._unfold[f] = r
+            r = self.canonical(self._unfold_node(f, self._unfolded))
+            self._unfold[key] = r
+            self._keep.append(f)
         return r
+
+    def _unfolded(self, f: Formula) -> int:
+        return self._unfold[id(f)]
 
     def _unfold_node(self, f: Formula, value: Callable[[Formula], int]) -> int:
         b = self.bdd
@@ -348,16 +356,20 @@ class _Progression:
         return u == TRUE
 
     def cut(self, root: int) -> list[int]:
-        """The residuals below the atom layer of ``root``, in depth-first (false-first) order."""
-        b, n = self.bdd, self.n_atoms
+        """The residuals below the atom layer of ``root`` not found by an earlier call, in
+        depth-first (false-first) order: each atom-layer node is walked once in all."""
+        b, n, seen = self.bdd, self.n_atoms, self._cut_seen
         found: dict[int, None] = {}
-        seen: set[int] = set()
         stack = [root]
+        walked = 0
         while stack:
             u = stack.pop()
             if u in seen:
                 continue
             seen.add(u)
+            walked += 1
+            if walked % 4096 == 0:
+                self.budget.check()
             if u <= TRUE or b.var[u] >= n:
                 found.setdefault(u, None)
             else:

@@ -75,7 +75,7 @@ class Dfa:
             for e in out:
                 if not 0 <= e.target < n:
                     raise ValueError(f"edge {q} -> {e.target} out of range")
-                if any(len(c) != len(self.atoms) for c in e.cubes):
+                if set(map(len, e.cubes)) - {len(self.atoms)}:
                     raise ValueError(f"edge {q} -> {e.target}: cube length != number of atoms")
 
     @property

@@ -303,3 +303,15 @@ async def test_infeasible_when_the_planner_has_nothing_left_to_do() -> None:
     assert svc.monitor.state.status == "running"
     await svc.on_tick(_frontier_ctx(2 * stuck, ("fridge", "bed"), frontiers=0))
     assert svc.monitor.state.status == "infeasible"
+
+
+async def test_oversized_mission_is_rejected_not_compiled() -> None:
+    # 2^16 states: refused by the compiler's bounds (settings.mission.compile_limits).
+    svc = MissionService(settings(), AVOID)
+    handler = svc.queryables()[keys.mission_set(ROBOT)]
+    atoms = {f"a{i}": AtomSpec(object=f"thing {i}") for i in range(16)}
+    big = MissionSpec(name="big", formula=" & ".join(f"F {a}" for a in atoms), atoms=atoms)
+    reply = decode(await handler(encode(SetMissionRequest(spec=big))), Ack)
+    assert not reply.ok
+    assert "formula too large" in reply.detail
+    assert svc.spec.name == AVOID.name
