@@ -126,10 +126,10 @@ class _Budget:
                 f"memory grew {growth / 2**20:.0f} MiB, limit {self.limits.max_memory_mb:g} MiB"
             )
 
-    def tick(self) -> None:
+    def tick(self, every: int = 256) -> None:
         """One unit of work that may create no node: check the bounds now and then."""
         self.ticks += 1
-        if self.ticks % 256 == 0:
+        if self.ticks % every == 0:
             self.check()
 
     def add_state(self) -> None:
@@ -595,6 +595,7 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
     queue = deque([classes[0]])
     while queue:
         c = queue.popleft()
+        budget.tick(every=8)
         paths[c] = _paths(nodes, sigs[representative[c]], len(alphabet))
         for target in paths[c]:
             if target not in order:
@@ -607,6 +608,7 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
     # disjoint path cubes of the diagram (as MONA prints them).
     tidy = len(order) <= MERGE_MAX_STATES
     for c, q in order.items():
+        budget.tick(every=8)
         out = sorted(paths[c].items(), key=lambda item: order[item[0]])
         edges[q] = tuple(
             Edge(order[t], merge_cubes(cubes) if tidy else tuple(cubes)) for t, cubes in out

@@ -3,17 +3,12 @@
 Public formula sets are written for lydia/Spot/Lisa or for LTLf2DFA; the operators mean
 the same except *next* (see :mod:`common.ltlf.semantics` for ours):
 
-================  ===================  =====================  ===============
-ours              lydia / Spot / Lisa  LTLf2DFA / flloat      meaning
-================  ===================  =====================  ===============
-``X f``           ``X[!] f``           ``X f``                strong next
-``WX f``          ``X f``, ``WX f``    ``WX f``               weak next
-``f R g``         ``f R g``, ``f V g`` ``f R g``              release
-``!`` ``&`` ``|`` also ``~ && ||``     also ``~ && ||``       connectives
-``->`` ``<->``    also ``=> <=>``      also ``=> <=>``        implications
-``true false``    also ``tt ff``, any case  any case            constants
-``WX false``      ``last``             ``last``               last step
-================  ===================  =====================  ===============
+- strong next: ours ``X f``; lydia/Spot/Lisa ``X[!] f``; LTLf2DFA/flloat ``X f``;
+- weak next: ours ``WX f``; lydia ``X f`` (and ``WX f``); LTLf2DFA ``WX f``;
+- release: ``f R g``; Spot's ``f V g`` too;
+- connectives: ``! & | -> <->``, and ``~ && || => <=>`` in both;
+- constants: ``true false``, ``tt ff``, in any case;
+- ``last`` (the last step): ``WX false``.
 
 Atoms are lower-cased (``P1`` → ``p1``); two names that collide that way are an error.
 Precedence is ours (the usual LTL one); the public sets parenthesise where the tools
