@@ -53,7 +53,7 @@ def test_deep_nesting_parses_and_compiles() -> None:
     g = parse(chained)
     assert depth(g) == 3001
     assert parse(to_text(g)) == g
-    assert nnf(g) == g
+    assert nnf(g) == parse("F a")  # F F f = F f
     dfa = compile_ltlf(g)
     assert dfa.n_states == 2
     assert accepts(dfa, [frozenset(), frozenset({"a"})])
