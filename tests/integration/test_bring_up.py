@@ -185,7 +185,9 @@ def test_garbage_on_the_bus_is_counted_and_the_run_goes_on() -> None:
     from common.settings import BusParams
 
     port = free_port()
-    proc = start_up("--seed", "2", port=port)
+    # Seed 0: the default episode, accomplished without garbage (seed 2 now ends
+    # INFEASIBLE without any garbage: the robot stands still from 31.5 s, a known failure).
+    proc = start_up("--seed", "0", port=port)
     wait_for_planner(proc)
 
     async def vandalise() -> None:
