@@ -200,6 +200,7 @@ class TrueMap:
 
     house: House
     navigable: npt.NDArray[np.bool_] = field(init=False)
+    _near: dict[tuple[str, float], npt.NDArray[np.bool_]] = field(init=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         h = self.house
@@ -218,8 +219,18 @@ class TrueMap:
         )
 
     def near_mask(self, categories: Iterable[str], radius_m: float) -> npt.NDArray[np.bool_]:
-        """Cells within ``radius_m`` of the footprint of an instance of the categories."""
-        wanted = set(categories)
+        """Cells within ``radius_m`` of the footprint of an instance of the categories
+        (computed once per category and radius)."""
+        out = np.zeros(self.house.occupancy.shape, dtype=bool)
+        for category in set(categories):
+            key = (category, radius_m)
+            if key not in self._near:
+                self._near[key] = self._near_one(category, radius_m)
+            out |= self._near[key]
+        return out
+
+    def _near_one(self, category: str, radius_m: float) -> npt.NDArray[np.bool_]:
+        wanted = {category}
         rows, cols = self.house.occupancy.shape
         out = np.zeros((rows, cols), dtype=bool)
         res = self.house.resolution_m
@@ -506,9 +517,7 @@ def run_spec(spec: EpisodeSpec, pictures_dir: str | None = None) -> EpisodeRecor
     wall = time.monotonic() - started
     s = result.summary
     if s is None:
-        return EpisodeRecord(
-            spec, "aborted", None, ("aborted",), None, 0.0, 0.0, 0.0, wall, "", "no summary", 0.0, 0
-        )
+        return aborted(spec, "no episode summary", wall)
     picture = ""
     if pictures_dir:
         from bench.pictures import draw_episode
@@ -533,15 +542,19 @@ def run_spec(spec: EpisodeSpec, pictures_dir: str | None = None) -> EpisodeRecor
     )
 
 
+def aborted(spec: EpisodeSpec, reason: str, wall_time_s: float = 0.0) -> EpisodeRecord:
+    """The record of an episode that did not finish."""
+    return EpisodeRecord(
+        spec, "aborted", None, ("aborted",), None, 0.0, 0.0, 0.0, wall_time_s, "", reason, 0.0, 0
+    )
+
+
 def _worker(args: tuple[EpisodeSpec, str | None]) -> EpisodeRecord:
     spec, pictures = args
     try:
         return run_spec(spec, pictures)
     except Exception as exc:  # one broken episode must not lose the others
-        reason = f"the episode raised {type(exc).__name__}: {exc}"
-        return EpisodeRecord(
-            spec, "aborted", None, ("aborted",), None, 0.0, 0.0, 0.0, 0.0, "", reason, 0.0, 0
-        )
+        return aborted(spec, f"the episode raised {type(exc).__name__}: {exc}")
 
 
 def run_all(

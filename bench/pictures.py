@@ -48,6 +48,7 @@ def draw_episode(
     from matplotlib.patches import Polygon as MplPolygon
 
     from bench.benchmark import load_spec_house
+    from services.sim_bridge.house_cli import draw_walls
 
     house_spec = spec.house
     for k, v in spec.env:
@@ -71,18 +72,7 @@ def draw_episode(
         dpi=90,
         gridspec_kw={"height_ratios": [max(map_h, 1.0), 1.6]},
     )
-    walls = house.walls.astype(float)
-    ax.imshow(
-        walls,
-        origin="lower",
-        extent=(x0, x1, y0, y1),
-        cmap="Greys",
-        vmin=0.0,
-        vmax=1.2,
-        alpha=walls,
-        interpolation="nearest",
-        zorder=2,
-    )
+    draw_walls(ax, house)
     negated = _negated_categories(spec)
     for obj in house.objects:
         named = obj.category in mission_cats

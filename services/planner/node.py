@@ -34,7 +34,7 @@ from common.msgs import (
     SceneGraph,
 )
 from common.settings import Settings
-from common.world.load import load_house
+from common.world.load import episode_house
 from services.planner.geometry import GeometryCache, PlanningGeometry
 from services.planner.strategies.base import Strategy, Waypoint
 from services.planner.strategies.coexplore import CoExplore
@@ -90,6 +90,8 @@ class PlannerService:
         self.goal_id = 0
         self.goal_xy: tuple[float, float] | None = None
         self.goal_dwell_s = 0.0
+        #: The turn in place [rad] when the current goal is one, else None.
+        self.goal_turn_rad: float | None = None
         self.last_detail = ""
         self.supervisor = Supervisor(settings.planner.supervisor)
         #: Turn [rad] of the look-around or recovery under way (0: none).
@@ -184,13 +186,10 @@ class PlannerService:
         if now < sup.recovering_until_s:
             self._publish_turn(ctx, self.turning_rad)
             return
-        base = self.settings.world.base
         if sup.look_at_frontier(robot_xy, self.frontier_goal):
             ctx.counters["frontier_looks"] += 1
             self.frontier_goal = None
-            self.turning_rad = sup.params.frontier_look_rad
-            sup.recovering_until_s = now + self.turning_rad / base.w_max_radps + 1.0
-            self._publish_turn(ctx, self.turning_rad, new=True)
+            self._start_turn(ctx, now, sup.params.frontier_look_rad, slack_s=1.0)
             return
         chosen: tuple[Waypoint, np.ndarray] | None = None
         for waypoint in decision.waypoints:
@@ -208,9 +207,7 @@ class PlannerService:
         if sup.watch(robot_xy, now, dfa_state, goal_xy, dwell):
             ctx.counters["recoveries"] += 1
             notes.append(f"no progress: banned {chosen[0].label if chosen else 'nothing'}")
-            self.turning_rad = 2 * np.pi
-            sup.recovering_until_s = now + self.turning_rad / base.w_max_radps + 2.0
-            self._publish_turn(ctx, self.turning_rad, new=True)
+            self._start_turn(ctx, now, 2 * np.pi, slack_s=2.0)
         elif chosen is not None:
             self._publish_goal(ctx, chosen[0], path=chosen[1])
             kind = chosen[0].kind
@@ -249,13 +246,21 @@ class PlannerService:
             ),
         )
 
+    def _start_turn(self, ctx: TickContext, now_s: float, turn_rad: float, slack_s: float) -> None:
+        """A turn in place (recovery, look at a frontier) that planning waits for: the
+        turn at full angular speed plus ``slack_s`` [s]."""
+        self.turning_rad = turn_rad
+        w_max = self.settings.world.base.w_max_radps
+        self.supervisor.recovering_until_s = now_s + turn_rad / w_max + slack_s
+        self._publish_turn(ctx, turn_rad, new=True)
+
     def _publish_turn(self, ctx: TickContext, turn_rad: float, new: bool = False) -> None:
         """Turn in place at the current spot (look-around, recovery)."""
         assert self.pose is not None
         xy = (self.pose.x_m, self.pose.y_m)
-        if new or self.goal_xy is None or self.goal_dwell_s != -turn_rad:
+        if new or self.goal_xy is None or self.goal_turn_rad != turn_rad:
             self.goal_id += 1
-        self.goal_xy, self.goal_dwell_s = xy, -turn_rad  # marks the turn goal as current
+        self.goal_xy, self.goal_dwell_s, self.goal_turn_rad = xy, 0.0, turn_rad
         key = keys.nav_goal(self.robot)
         ctx.publish(
             key,
@@ -282,12 +287,13 @@ class PlannerService:
         if (
             self.goal_xy is None
             or stop
-            or self.goal_dwell_s < 0  # a turn was the current goal
+            or self.goal_turn_rad is not None
             or np.hypot(xy[0] - self.goal_xy[0], xy[1] - self.goal_xy[1]) > SAME_GOAL_M
         ):
             self.goal_id += 1
         self.goal_xy = None if stop else xy
         self.goal_dwell_s = waypoint.dwell_s if waypoint is not None else 0.0
+        self.goal_turn_rad = None
         key = keys.nav_goal(self.robot)
         ctx.publish(
             key,
@@ -321,9 +327,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def build(settings: Settings, args: argparse.Namespace) -> PlannerService:
     factory = STRATEGIES[args.strategy]
     if getattr(factory, "needs_oracle", False):
-        house_seed = settings.world.house_seed  # the simulator's house (sim_bridge)
-        seed = settings.seed if house_seed is None else house_seed
-        house = load_house(getattr(args, "house", "two_room"), seed)
+        house = episode_house(getattr(args, "house", "two_room"), settings.world, settings.seed)
         return PlannerService(
             settings, factory(Oracle.from_house(house, settings.mission.r_visit_m))
         )

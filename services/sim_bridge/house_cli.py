@@ -13,6 +13,7 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 from common.world.house import House
 from common.world.load import load_house
@@ -29,6 +30,23 @@ ROOM_FILL: dict[str, str] = {
     "office": "#f0e6a8",
     "dining room": "#f3c1b4",
 }
+
+
+def draw_walls(ax: Any, house: House) -> None:
+    """The house's structural walls on a matplotlib axis, in map coordinates [m]."""
+    x0, x1, y0, y1 = house.extent_m
+    walls = house.walls.astype(float)
+    ax.imshow(
+        walls,
+        origin="lower",
+        extent=(x0, x1, y0, y1),
+        cmap="Greys",
+        vmin=0.0,
+        vmax=1.2,
+        alpha=walls,
+        interpolation="nearest",
+        zorder=2,
+    )
 
 
 def draw_house(
@@ -63,18 +81,7 @@ def draw_house(
             style="italic",
             zorder=5,
         )
-    walls = house.walls.astype(float)
-    ax.imshow(
-        walls,
-        origin="lower",
-        extent=(x0, x1, y0, y1),
-        cmap="Greys",
-        vmin=0.0,
-        vmax=1.2,
-        alpha=walls,
-        interpolation="nearest",
-        zorder=2,
-    )
+    draw_walls(ax, house)
     for door in house.doors:
         colour = "#1b9e3a" if door.kind == "door" else "#7fc97f"
         style = "-" if door.room_b >= 0 else ":"

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import dataclasses
 import hashlib
 import logging
 import struct
@@ -33,14 +32,13 @@ from common.msgs import (
     MissionState,
     NavGoal,
     NDArray,
-    Pose2D,
     PoseStamped,
     SceneGraph,
 )
 from common.settings import Settings
 from common.world.house import House
 from common.world.judge import EstimatedObject, JudgeParams, TrueObject, causes, judge
-from common.world.load import load_house
+from common.world.load import episode_house
 from services.sim_bridge.base import BaseGoal
 from services.sim_bridge.recording import is_sensor_key, replay
 from services.sim_bridge.simulator import Simulator, goal_from_msg
@@ -272,12 +270,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def build(settings: Settings, args: argparse.Namespace) -> SimBridgeService:
-    house_seed = settings.world.house_seed
-    house = load_house(args.house, settings.seed if house_seed is None else house_seed)
-    if settings.world.start is not None:
-        x_m, y_m, yaw_rad = settings.world.start
-        house = dataclasses.replace(house, start=Pose2D(x_m=x_m, y_m=y_m, yaw_rad=yaw_rad))
-    return SimBridgeService(settings, house)
+    return SimBridgeService(settings, episode_house(args.house, settings.world, settings.seed))
 
 
 def serves(args: argparse.Namespace) -> bool:
