@@ -32,6 +32,7 @@ KIND_STYLE = {
     "semantic_object": ("#9467bd", "D"),
     "semantic_room": ("#e377c2", "s"),
     "mission": ("#2ca02c", "*"),
+    "look": ("#bcbd22", "o"),
 }
 
 
@@ -117,10 +118,18 @@ def draw_episode(
         g = graphs[-1]
         for o in g.objects:
             colour = "#2ca02c" if o.category in mission_cats else "#7f7f7f"
+            if o.retired:
+                colour = "#ff7f0e"  # doubted and retired by the existence belief
             ax.plot(o.x_m, o.y_m, "x", color=colour, ms=6 if o.category in mission_cats else 3)
             if o.category in mission_cats:
+                belief = "" if o.existence >= 1.0 else f" b={o.existence:.2f}"
+                gone = " retired" if o.retired else ""
                 ax.text(
-                    o.x_m, o.y_m - 0.25, f"{o.category}? n={o.times_seen}", fontsize=6, color=colour
+                    o.x_m,
+                    o.y_m - 0.25,
+                    f"{o.category}? n={o.times_seen}{belief}{gone}",
+                    fontsize=6,
+                    color=colour,
                 )
         for room in g.rooms:
             ax.text(room.x_m, room.y_m, room.room_type, fontsize=7, color="#9467bd", style="italic")

@@ -208,7 +208,7 @@ class FrontierList(Message):
 class ObjectNode(Message):
     """An object prototype o = (λ, x, c, n, h) (paper eq. 4)."""
 
-    schema_version: Literal[2] = 2
+    schema_version: Literal[3] = 3
     object_id: int
     category: str
     x_m: float
@@ -219,6 +219,11 @@ class ObjectNode(Message):
     #: The estimated footprint [m]: the convex hull of the object's surface points seen
     #: with depth (a point or a segment after one view); empty when unknown.
     footprint_xy_m: tuple[tuple[float, float], ...] = ()
+    #: Beyond the paper: the belief that the object is really there
+    #: (``common/scene/existence.py``); 1 when perception keeps no belief.
+    existence: float = Field(default=1.0, ge=0.0, le=1.0)
+    #: Retired: the belief fell below the floor (kept to show what was doubted).
+    retired: bool = False
 
 
 class RoomNode(Message):
@@ -237,7 +242,7 @@ class SceneGraph(Message):
     """Objects and rooms of S_k plus the related categories L_rel per mission category,
     ``scene/graph``."""
 
-    schema_version: Literal[2] = 2
+    schema_version: Literal[3] = 3
     header: Header
     objects: tuple[ObjectNode, ...]
     rooms: tuple[RoomNode, ...]
@@ -302,10 +307,20 @@ class DfaTransition(Model):
 MissionStatus = Literal["running", "accepted", "violated", "infeasible"]
 
 
+class AtomCredit(Model):
+    """Why an atom is (or is not yet) true: the object in range, its existence belief and
+    whether the monitor credits it (beyond the paper: a doubted object is not credited)."""
+
+    atom: str
+    object_id: int
+    belief: float = Field(ge=0.0, le=1.0)
+    credited: bool
+
+
 class MissionState(Message):
     """The monitor's state q_k and verdict, ``mission/state``."""
 
-    schema_version: Literal[2] = 2
+    schema_version: Literal[3] = 3
     header: Header
     mission_name: str
     dfa_state: int
@@ -315,9 +330,12 @@ class MissionState(Message):
     true_atoms: tuple[str, ...] = ()
     dwell_progress_s: dict[str, float] = Field(default_factory=dict)
     history: tuple[DfaTransition, ...] = ()
+    #: Per atom in range now: the object that makes it (or would make it) true.
+    credits: tuple[AtomCredit, ...] = ()
 
 
-WaypointKind = Literal["frontier", "semantic_object", "semantic_room", "mission"]
+#: ``look``: beyond the paper, a viewpoint from which an uncertain target is seen again.
+WaypointKind = Literal["frontier", "semantic_object", "semantic_room", "mission", "look"]
 
 
 class PlanWaypoint(Model):
@@ -337,7 +355,7 @@ class Plan(Message):
     ``exploration_done``: no frontier is left that the robot can reach and learn from
     (the mission service then judges feasibility on what is mapped, paper §V)."""
 
-    schema_version: Literal[3] = 3
+    schema_version: Literal[4] = 4
     header: Header
     dfa_state: int
     waypoints: tuple[PlanWaypoint, ...]

@@ -15,7 +15,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from common.grid.params import GridParams
 from common.ltlf.params import MissionParams
-from common.scene.params import PerceptionParams, VlmParams, VlmStubParams
+from common.scene.params import PerceptionParams, VerificationParams, VlmParams, VlmStubParams
 from common.world.params import WorldParams
 
 
@@ -100,6 +100,10 @@ class BusParams(BaseModel):
     close_timeout_s: float = 5.0
 
 
+#: Strategies that use the existence belief (``services/planner/strategies/verified.py``).
+VERIFIED_STRATEGIES = frozenset({"coexplore_verified"})
+
+
 class Settings(BaseSettings):
     """All parameters of a run, in one object."""
 
@@ -118,3 +122,16 @@ class Settings(BaseSettings):
     vlm_stub: VlmStubParams = VlmStubParams()
     mission: MissionParams = MissionParams()
     planner: PlannerParams = PlannerParams()
+    verification: VerificationParams = VerificationParams()
+    #: The planner strategy of the run (``coexplore up --strategy``); the other services
+    #: read it only to know whether the existence belief is in use.
+    strategy: str = "frontier_then_target"
+
+    @property
+    def verified(self) -> bool:
+        """Whether the existence belief and the checks built on it are on: forced by
+        ``verification.enabled``, else on for the strategies built on it."""
+        forced = self.verification.enabled
+        if forced is not None:
+            return forced
+        return self.strategy in VERIFIED_STRATEGIES

@@ -5,7 +5,8 @@ confidence, the number of times seen (initially 1) and its room. A projected det
 category λ at x with confidence c (already above the 0.65 threshold) merges into the
 nearest prototype of the same category within ``merge_radius_m`` (2.5 m): the position
 becomes the running mean of the detections, the confidence the maximum, the count + 1.
-Otherwise it starts a new prototype.
+Otherwise it starts a new prototype. Beyond the paper, a prototype may carry an existence
+belief (``common/scene/existence.py``); a retired one takes no more detections.
 """
 
 from __future__ import annotations
@@ -42,6 +43,11 @@ class Prototype:
     room_id: int | None = None
     #: The footprint estimate: convex hull of the surface points seen [m].
     footprint: tuple[tuple[float, float], ...] = ()
+    #: The existence belief as log-odds (0 when not estimated) and whether it was retired.
+    log_odds: float = 0.0
+    retired: bool = False
+    #: Keyframes that saw its position without detecting it.
+    misses: int = 0
 
 
 def nearest_same_category(
@@ -52,7 +58,7 @@ def nearest_same_category(
     best: int | None = None
     best_d = math.inf
     for i, proto in enumerate(prototypes):
-        if proto.category != obs.category:
+        if proto.category != obs.category or proto.retired:
             continue
         d = math.hypot(proto.x_m - obs.x_m, proto.y_m - obs.y_m)
         if d <= radius_m and d < best_d:
@@ -75,14 +81,22 @@ def fuse(
     merge_radius_m: float,
     next_id: int,
     footprint_max_radius_m: float = 1.5,
+    initial_log_odds: float = 0.0,
 ) -> tuple[tuple[Prototype, ...], int]:
     """The prototypes after ``obs`` and the id of the prototype it went to (``next_id``
-    when it started a new one). The footprint grows with the observation's surface."""
+    when it started a new one, with belief ``initial_log_odds``). The footprint grows
+    with the observation's surface; the belief is the caller's (once per keyframe)."""
     index = nearest_same_category(prototypes, obs, merge_radius_m)
     if index is None:
         footprint = footprint_of(obs.surface, obs.x_m, obs.y_m, footprint_max_radius_m)
         new = Prototype(
-            next_id, obs.category, obs.x_m, obs.y_m, obs.confidence, footprint=footprint
+            next_id,
+            obs.category,
+            obs.x_m,
+            obs.y_m,
+            obs.confidence,
+            footprint=footprint,
+            log_odds=initial_log_odds,
         )
         return (*prototypes, new), next_id
     proto = prototypes[index]

@@ -64,6 +64,79 @@ class PerceptionParams(BaseModel):
     related_attempts: int = Field(default=3, ge=1)
 
 
+class VerificationParams(BaseModel):
+    """Beyond the paper: the existence belief of each prototype and the checks that use it
+    (``common/scene/existence.py``; the ``coexplore_verified`` method).
+
+    The belief is a log-odds ℓ that the prototype is a real object. A detection above the
+    confidence threshold adds ``hit_log_odds``; a keyframe whose camera saw the
+    prototype's position (within ``view_range_m``, inside the field of view less
+    ``fov_margin_deg``, with no nearer surface in front of it by ``occlusion_tolerance_m``)
+    and has no detection of its category adds log(1 - p_d(d)), with the robot's own
+    detector model p_d(d) = ``p_detect_near`` exp(-max(0, d - ``detect_near_m``) /
+    ``detect_scale_m``) times min(1, (d - ``view_min_m``) / (``full_view_m`` -
+    ``view_min_m``)) (the probability that a real object in view at z-depth d is reported
+    above the threshold; near the camera only part of it is in the image). Published VLM
+    figures (recall 0.8-0.9 on POPE, about
+    80 % of true detections above 0.65) put p_detect_near near 0.7.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    #: None: on for the strategies built on the belief (``coexplore_verified``), off for
+    #: the others, whose scene graph and monitor stay the paper's. True/False forces it.
+    enabled: bool | None = None
+    #: The mechanisms, each switchable (the ablation rows of the benchmark): retire
+    #: prototypes whose belief falls below ``retire_below`` ...
+    retire: bool = True
+    #: ... credit a proposition only near a confirmed object (belief >= ``confirm_at``) ...
+    verify_credit: bool = True
+    #: ... value mission waypoints by the belief (expected value of eq. 8) and face the
+    #: target while dwelling ...
+    belief_values: bool = True
+    #: ... a "look again" waypoint for an uncertain target when it is cheaper than the trip
+    #: to the target ...
+    look_again: bool = True
+    #: ... and a bounded 2-opt improvement of the greedy order of eq. 10.
+    reorder: bool = True
+    #: Prior probability that a first detection above the threshold is a real object,
+    #: before its own evidence (the log-odds start at logit(prior) + hit).
+    prior: float = Field(default=0.4, gt=0, lt=1)
+    #: Log-odds added by one keyframe with a detection above the threshold.
+    hit_log_odds: float = Field(default=1.4, ge=0)
+    p_detect_near: float = Field(default=0.7, ge=0, lt=1)
+    detect_near_m: float = Field(default=1.5, ge=0)
+    detect_scale_m: float = Field(default=4.0, gt=0)
+    #: A missed detection counts only this close [m] (z-depth) ...
+    view_range_m: float = Field(default=4.0, gt=0)
+    #: ... and not closer than this [m]: nearer, the 63° vertical field of view of a
+    #: camera 0.9 m up shows only part of an object standing on the floor ...
+    view_min_m: float = Field(default=1.0, ge=0)
+    #: ... which is whole in the image from this z-depth on [m]; between the two p_d
+    #: grows linearly from 0.
+    full_view_m: float = Field(default=1.5, gt=0)
+    fov_margin_deg: float = Field(default=5.0, ge=0)
+    occlusion_tolerance_m: float = Field(default=0.4, ge=0)
+    #: Log-odds are kept within ±this (a long-seen object can still be doubted).
+    log_odds_limit: float = Field(default=6.0, gt=0)
+    #: Belief at or above which a prototype is confirmed ...
+    confirm_at: float = Field(default=0.85, gt=0, lt=1)
+    #: ... and below which it is retired.
+    retire_below: float = Field(default=0.12, gt=0, lt=1)
+    #: While the robot stands still, a keyframe every this long [s] (0: never), so the
+    #: target of a dwell is looked at again.
+    still_keyframe_period_s: float = Field(default=1.0, ge=0)
+    #: Turn to face the target of a dwell when the heading is further off than this [deg].
+    face_tolerance_deg: float = Field(default=20.0, gt=0, le=180)
+    #: A look-again waypoint is a reachable point within this distance [m] of the target
+    #: with a line of sight on the known map ...
+    look_range_m: float = Field(default=2.5, gt=0)
+    #: ... used when it is at most this fraction of the trip to the target itself.
+    look_cost_ratio: float = Field(default=0.6, gt=0, le=1)
+    #: 2-opt moves over at most this many first waypoints of the plan.
+    reorder_window: int = Field(default=6, ge=0)
+
+
 class VlmParams(BaseModel):
     """Client of an OpenAI-compatible chat-completions server (vLLM, llama.cpp, Ollama, SGLang)."""
 

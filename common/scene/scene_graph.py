@@ -5,7 +5,10 @@ room layer H_k (:mod:`rooms`) and the related categories L_rel, and folds each a
 keyframe into them: labels are matched to canonical categories (:mod:`labels`),
 detections below the confidence threshold dropped, the rest projected with the depth at
 their box (:mod:`projection`) and fused; the keyframe's room type becomes a room sample;
-each prototype's room is the one with most samples near it. No I/O: the node feeds it.
+each prototype's room is the one with most samples near it. With ``verification``
+(beyond the paper, ``common/scene/existence.py``) each prototype also carries an
+existence belief, raised by its detections and lowered by keyframes that saw its
+position without one; prototypes below the floor are retired. No I/O: the node feeds it.
 """
 
 from __future__ import annotations
@@ -18,10 +21,11 @@ import numpy as np
 import numpy.typing as npt
 
 from common.msgs import CameraIntrinsics, Header, ObjectNode, Pose2D, RoomNode, SceneGraph
+from common.scene import existence
 from common.scene.detections import FrameAnalysis
 from common.scene.fusion import Observation, Prototype, fuse
 from common.scene.labels import ROOM_TYPES, LabelMatcher, match_room_type
-from common.scene.params import PerceptionParams
+from common.scene.params import PerceptionParams, VerificationParams
 from common.scene.projection import box_depth_m, project_box, surface_points
 from common.scene.rooms import RoomCluster, RoomSample, add_sample, room_of
 
@@ -37,6 +41,9 @@ class KeyframeOutcome:
     low_confidence: int = 0
     no_depth: int = 0
     room_type: str = ""
+    #: Prototypes whose position the keyframe saw without a detection, and retired now.
+    missed: int = 0
+    retired: int = 0
 
 
 class SceneGraphBuilder:
@@ -46,8 +53,15 @@ class SceneGraphBuilder:
     and the mission's); ``revision`` increases whenever the graph changes.
     """
 
-    def __init__(self, params: PerceptionParams, vocabulary: Iterable[str] = ()) -> None:
+    def __init__(
+        self,
+        params: PerceptionParams,
+        vocabulary: Iterable[str] = (),
+        verification: VerificationParams | None = None,
+    ) -> None:
         self.params = params
+        #: The existence belief's parameters; None: the paper's graph (no belief).
+        self.verification = verification
         self.matcher = LabelMatcher([*vocabulary])
         self.prototypes: tuple[Prototype, ...] = ()
         self.rooms: tuple[RoomCluster, ...] = ()
@@ -89,13 +103,21 @@ class SceneGraphBuilder:
         analysis: FrameAnalysis,
         depth_m: npt.NDArray[np.floating],
         intrinsics: CameraIntrinsics,
+        camera_height_m: float = 0.9,
     ) -> KeyframeOutcome:
         """Fold one analysed keyframe (taken at ``pose``) into the graph."""
         p = self.params
+        v = self.verification
+        start = existence.initial_log_odds(v) if v is not None else 0.0
         fused = low = no_depth = 0
+        hit: set[int] = set()
+        named: set[str] = set()  # categories reported at any confidence
         for det in analysis.detections:
             if det.confidence < p.min_confidence:
                 low += 1
+                name = self.matcher.canonical(det.label)
+                if name:
+                    named.add(name)
                 continue
             z = box_depth_m(
                 depth_m,
@@ -112,6 +134,7 @@ class SceneGraphBuilder:
             category = self.matcher.canonical(det.label)
             if not category:
                 continue
+            named.add(category)
             surface = surface_points(
                 depth_m,
                 det.box_px,
@@ -131,10 +154,18 @@ class SceneGraphBuilder:
                 p.merge_radius_m,
                 self._next_object_id,
                 p.footprint_max_radius_m,
+                start,
             )
             if used == self._next_object_id:
                 self._next_object_id += 1
+            else:
+                hit.add(used)
             fused += 1
+        missed = retired = 0
+        if v is not None:
+            missed, retired = self._update_belief(
+                v, hit, named, pose, depth_m, intrinsics, camera_height_m
+            )
         room_type = match_room_type(analysis.room_type)
         if room_type not in UNKNOWN_ROOMS:
             sample = RoomSample(room_type, pose.x_m, pose.y_m)
@@ -142,9 +173,52 @@ class SceneGraphBuilder:
                 self.rooms, sample, p.room_cluster_radius_m, self._next_room_id
             )
         self._assign_rooms()
-        if fused or room_type not in UNKNOWN_ROOMS:
+        if fused or missed or room_type not in UNKNOWN_ROOMS:
             self.revision += 1
-        return KeyframeOutcome(fused, low, no_depth, room_type)
+        return KeyframeOutcome(fused, low, no_depth, room_type, missed, retired)
+
+    def _update_belief(
+        self,
+        v: VerificationParams,
+        hit: set[int],
+        named: set[str],
+        pose: Pose2D,
+        depth_m: npt.NDArray[np.floating],
+        intrinsics: CameraIntrinsics,
+        camera_height_m: float,
+    ) -> tuple[int, int]:
+        """One keyframe's evidence on every live prototype (``existence``): a hit for those
+        detected, a miss for those seen without a detection of their category."""
+        out: list[Prototype] = []
+        missed = retired = 0
+        floor = existence.logit(v.retire_below)
+        for o in self.prototypes:
+            if o.retired:
+                out.append(o)
+            elif o.object_id in hit:
+                out.append(replace(o, log_odds=existence.clip(o.log_odds + v.hit_log_odds, v)))
+            elif o.category in named:
+                out.append(o)  # a same-category detection, maybe below the threshold
+            else:
+                z = existence.seen_depth_m(
+                    o.x_m, o.y_m, pose, depth_m, intrinsics, camera_height_m, v
+                )
+                if z is None:
+                    out.append(o)
+                    continue
+                missed += 1
+                log_odds = existence.clip(o.log_odds + existence.miss_log_odds(z, v), v)
+                gone = v.retire and log_odds < floor
+                retired += gone
+                out.append(replace(o, log_odds=log_odds, misses=o.misses + 1, retired=gone))
+        self.prototypes = tuple(out)
+        return missed, retired
+
+    def belief(self, proto: Prototype) -> float:
+        """P(real) of a prototype; 1 when the graph keeps no belief (the paper's)."""
+        if self.verification is None:
+            return 1.0
+        return existence.probability(proto.log_odds)
 
     def _assign_rooms(self) -> None:
         rooms = self.published_rooms()
@@ -188,6 +262,8 @@ class SceneGraphBuilder:
                 times_seen=o.times_seen,
                 room_id=o.room_id,
                 footprint_xy_m=tuple((round(x, 3), round(y, 3)) for x, y in o.footprint),
+                existence=round(self.belief(o), 4),
+                retired=o.retired,
             )
             for o in self.prototypes
         )

@@ -15,6 +15,14 @@ negation normal form, else 0 (it only occurs negated).
 The objects are whatever the caller believes: the estimated scene graph for the robot,
 the ground-truth objects for the benchmark's judge (same code, same verdicts).
 
+Beyond the paper, *verify before credit* (``confirm_at`` set, the ``coexplore_verified``
+method): each object carries its existence belief (``common/scene/existence.py``); the
+stay is timed near any instance as before, but an atom is credited only while an
+instance in range is confirmed (belief >= ``confirm_at``). A doubted object therefore
+neither satisfies nor violates the mission (the planner still keeps away from a doubted
+forbidden object). ``MissionState.credits`` names, per atom in range, the object and its
+belief, so a user sees why the robot believes what it believes.
+
 Status after each step:
 
 - ``violated``: q is blocking (no path to acceptance: the rejecting sink of the
@@ -43,7 +51,7 @@ from common.ltlf.compiler import compile_ltlf
 from common.ltlf.dfa import Dfa, StateId, step
 from common.ltlf.mission_file import atom_dwell_s, mission_formula, one_object_symbols
 from common.ltlf.params import MissionParams
-from common.msgs import DfaTransition, Header, MissionSpec, MissionState
+from common.msgs import AtomCredit, DfaTransition, Header, MissionSpec, MissionState
 from common.polygon import polygon_distances
 from common.world.judge import normalise_category
 
@@ -70,6 +78,9 @@ class SceneObject:
     x_m: float
     y_m: float
     footprint: tuple[tuple[float, float], ...] = ()
+    #: The prototype's id (-1: none, e.g. a true object) and its existence belief.
+    object_id: int = -1
+    belief: float = 1.0
 
     def distance_to(self, x_m: float, y_m: float) -> float:
         """Planar distance [m] from (x, y) to the object (its footprint when known)."""
@@ -96,6 +107,8 @@ class MonitorState:
     stamp_s: float | None = None
     #: Why the status is final, for people (empty while running).
     reason: str = ""
+    #: Per atom in range at the last step: the object, its belief, whether credited.
+    credits: tuple[AtomCredit, ...] = ()
 
     @property
     def done(self) -> bool:
@@ -111,6 +124,7 @@ class MonitorState:
             "steps": self.steps,
             "stamp_s": self.stamp_s,
             "reason": self.reason,
+            "credits": [c.model_dump(mode="json") for c in self.credits],
         }
 
     @classmethod
@@ -127,6 +141,7 @@ class MonitorState:
             steps=int(data["steps"]),
             stamp_s=None if data["stamp_s"] is None else float(data["stamp_s"]),
             reason=str(data.get("reason", "")),
+            credits=tuple(AtomCredit.model_validate(c) for c in data.get("credits", ())),
         )
 
 
@@ -141,9 +156,13 @@ class MissionModel:
     blocking: frozenset[StateId]
     #: The symbols of a robot near one object category at a time (for the analysis).
     symbols: tuple[frozenset[str], ...] = ()
+    #: Verify before credit: the belief an object in range needs (None: the paper's rule).
+    confirm_at: float | None = None
 
     @classmethod
-    def from_spec(cls, spec: MissionSpec, params: MissionParams) -> MissionModel:
+    def from_spec(
+        cls, spec: MissionSpec, params: MissionParams, confirm_at: float | None = None
+    ) -> MissionModel:
         """Compile the mission (ValueError / LtlfSyntaxError on a bad formula)."""
         formula = mission_formula(spec)
         dfa = compile_ltlf(formula, tuple(spec.atoms), limits=params.compile_limits)
@@ -164,6 +183,7 @@ class MissionModel:
             params.r_visit_m,
             blocking_states(dfa),
             one_object_symbols(spec, dwell),
+            confirm_at,
         )
 
     def infeasible(
@@ -184,17 +204,29 @@ class MissionModel:
 
     def in_range(self, x_m: float, y_m: float, objects: Iterable[SceneObject]) -> set[str]:
         """Categories with an instance within r_visit of (x_m, y_m)."""
+        return set(self.nearby(x_m, y_m, objects))
+
+    def nearby(
+        self, x_m: float, y_m: float, objects: Iterable[SceneObject]
+    ) -> dict[str, SceneObject]:
+        """Per category with an instance within r_visit of (x_m, y_m), the instance of
+        highest belief among them (the first of equals)."""
         wanted = {p.category for p in self.propositions.values()}
-        near: set[str] = set()
+        near: dict[str, SceneObject] = {}
         for obj in objects:
             category = normalise_category(obj.category)
-            if (
-                category in wanted
-                and category not in near
-                and obj.distance_to(x_m, y_m) <= self.r_visit_m
-            ):
-                near.add(category)
+            if category not in wanted:
+                continue
+            best = near.get(category)
+            if best is not None and best.belief >= obj.belief:
+                continue
+            if obj.distance_to(x_m, y_m) <= self.r_visit_m:
+                near[category] = obj
         return near
+
+    def credited(self, obj: SceneObject) -> bool:
+        """Whether an object in range may make its atoms true (verify before credit)."""
+        return self.confirm_at is None or obj.belief >= self.confirm_at
 
     def status_of(self, q: StateId) -> MonitorStatus:
         if q in self.blocking:
@@ -215,15 +247,26 @@ class MissionModel:
         """One monitor step with the robot at (x_m, y_m) seeing ``objects``."""
         if state.done:
             return state
-        near = self.in_range(x_m, y_m, objects)
+        near = self.nearby(x_m, y_m, objects)
         stay: dict[str, float] = {}
         true: list[str] = []
+        credits: list[AtomCredit] = []
         for atom, prop in self.propositions.items():
-            if prop.category not in near:
+            obj = near.get(prop.category)
+            if obj is None:
                 continue
             previous = state.stay_s.get(atom)
             stay[atom] = 0.0 if previous is None else previous + dt_s
-            if stay[atom] + _DWELL_EPS_S >= prop.dwell_s:
+            ok = self.credited(obj)
+            credits.append(
+                AtomCredit(
+                    atom=atom,
+                    object_id=obj.object_id,
+                    belief=min(1.0, max(0.0, obj.belief)),
+                    credited=ok,
+                )
+            )
+            if ok and stay[atom] + _DWELL_EPS_S >= prop.dwell_s:
                 true.append(atom)
         q = step(self.dfa, state.dfa_state, frozenset(true))
         history = state.history
@@ -248,6 +291,7 @@ class MissionModel:
             history=history,
             steps=state.steps + 1,
             stamp_s=stamp_s,
+            credits=tuple(credits),
         )
 
     def dwell_progress_s(self, state: MonitorState) -> dict[str, float]:
@@ -268,6 +312,7 @@ class MissionModel:
             true_atoms=state.true_atoms,
             dwell_progress_s=self.dwell_progress_s(state),
             history=state.history,
+            credits=state.credits,
         )
 
 
@@ -279,8 +324,10 @@ class MissionMonitor:
         self.state = state if state is not None else model.initial_state()
 
     @classmethod
-    def from_spec(cls, spec: MissionSpec, params: MissionParams) -> MissionMonitor:
-        return cls(MissionModel.from_spec(spec, params))
+    def from_spec(
+        cls, spec: MissionSpec, params: MissionParams, confirm_at: float | None = None
+    ) -> MissionMonitor:
+        return cls(MissionModel.from_spec(spec, params, confirm_at))
 
     def step(
         self,

@@ -77,7 +77,7 @@ class MissionService:
         state_dir = settings.mission.state_dir
         self.state_path = Path(state_dir) / f"mission_{r}.json" if state_dir else None
         self.spec = spec
-        self.monitor = MissionMonitor.from_spec(spec, settings.mission)
+        self.monitor = self._new_monitor(spec)
         self.resumed = False
         self._resume()
         self.pose: Pose2D | None = None
@@ -85,6 +85,31 @@ class MissionService:
         self._publish_dfa = True
         self._first_tick = True
         self._persisted: dict[str, Any] | None = None
+
+    def _confirm_at(self) -> float | None:
+        """Verify before credit (beyond the paper): the belief an object needs."""
+        v = self.settings.verification
+        return v.confirm_at if self.settings.verified and v.verify_credit else None
+
+    def _new_monitor(self, spec: MissionSpec) -> MissionMonitor:
+        return MissionMonitor.from_spec(spec, self.settings.mission, self._confirm_at())
+
+    def scene_objects(self, scene: SceneGraph) -> list[SceneObject]:
+        """The objects the monitor sees: all prototypes (the paper), or with the existence
+        belief the prototypes not retired, each with its belief."""
+        verified = self.settings.verified
+        return [
+            SceneObject(
+                o.category,
+                o.x_m,
+                o.y_m,
+                o.footprint_xy_m,
+                o.object_id,
+                o.existence if verified else 1.0,
+            )
+            for o in scene.objects
+            if not (verified and o.retired)
+        ]
 
     # -- persistence ---------------------------------------------------------------
 
@@ -101,7 +126,7 @@ class MissionService:
                 return
             spec = MissionSpec.model_validate(data["spec"])
             monitor = MissionMonitor(
-                MissionModel.from_spec(spec, self.settings.mission),
+                MissionModel.from_spec(spec, self.settings.mission, self._confirm_at()),
                 MonitorState.from_dict(data["monitor"]),
             )
         except (OSError, ValueError, KeyError, TypeError) as exc:
@@ -152,7 +177,7 @@ class MissionService:
     def set_mission(self, spec: MissionSpec) -> Ack:
         """Replace the mission; the monitor restarts from the new automaton's q0."""
         try:
-            monitor = MissionMonitor.from_spec(spec, self.settings.mission)
+            monitor = self._new_monitor(spec)
         except (LtlfSyntaxError, ValueError) as exc:
             return Ack(ok=False, detail=f"mission {spec.name!r} rejected: {exc}")
         self.spec, self.monitor = spec, monitor
@@ -170,7 +195,7 @@ class MissionService:
             if self.resumed and last is not None and ctx.stamp_s < last:
                 log.info("clock restarted (%.2f s < %.2f s): new episode", ctx.stamp_s, last)
                 self.spec = self.initial_spec
-                self.monitor = MissionMonitor.from_spec(self.spec, self.settings.mission)
+                self.monitor = self._new_monitor(self.spec)
                 self.resumed = False
         poses = ctx.inbox.get(keys.pose(self.robot), [])
         if poses:
@@ -179,9 +204,7 @@ class MissionService:
             self.pose = latest.pose
         scene = ctx.latest(keys.scene_graph(self.robot))
         if isinstance(scene, SceneGraph):
-            self.objects = [
-                SceneObject(o.category, o.x_m, o.y_m, o.footprint_xy_m) for o in scene.objects
-            ]
+            self.objects = self.scene_objects(scene)
         plan = ctx.latest(keys.plan(self.robot))
         if isinstance(plan, Plan):
             self.frontiers_remain = not plan.exploration_done

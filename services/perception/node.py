@@ -5,7 +5,9 @@ since the last one (at most every 0.3 s); a keyframe goes to the VLM and the cal
 awaited within the tick (lockstep waits for it, so a run is reproducible whatever the
 server's speed); the answer is fused into the scene graph, which is published every tick
 on ``scene/graph`` and answered on ``scene/snapshot``. Before the first keyframe the VLM
-is asked for the related categories L_rel of each mission category. A failing VLM
+is asked for the related categories L_rel of each mission category. With
+``settings.verified`` (beyond the paper) the graph keeps an existence belief per
+prototype and a still robot takes a keyframe every ``still_keyframe_period_s``. A failing VLM
 degrades perception (frames dropped and counted, health ``degraded``), never the mission.
 """
 
@@ -97,8 +99,12 @@ class PerceptionService:
             if vocabulary is None
             else tuple(vocabulary)
         )
+        #: Beyond the paper: the existence belief of each prototype (``settings.verified``).
+        self.verification = settings.verification if settings.verified else None
         self.builder = SceneGraphBuilder(
-            settings.perception, [*words, *self.mission_categories, *ROOM_TYPES]
+            settings.perception,
+            [*words, *self.mission_categories, *ROOM_TYPES],
+            self.verification,
         )
         self.inputs: Sequence[Input] = (
             Input(keys.camera(self.robot), CameraFrame, producer="sim_bridge", keep_last=1),
@@ -140,8 +146,9 @@ class PerceptionService:
         if isinstance(pose, PoseStamped):
             self.last_pose = pose
         frame = ctx.latest(keys.camera(self.robot))
-        keyframe = isinstance(frame, CameraFrame) and is_keyframe(
-            self._last_keyframe, self._viewpoint(frame), self.settings.perception
+        keyframe = isinstance(frame, CameraFrame) and (
+            is_keyframe(self._last_keyframe, self._viewpoint(frame), self.settings.perception)
+            or self._still_keyframe(frame)
         )
         if self._last_keyframe is None or keyframe:
             await self._ask_related()
@@ -158,6 +165,14 @@ class PerceptionService:
     @staticmethod
     def _viewpoint(frame: CameraFrame) -> Viewpoint:
         return Viewpoint(frame.pose.x_m, frame.pose.y_m, frame.pose.yaw_rad, frame.header.stamp_s)
+
+    def _still_keyframe(self, frame: CameraFrame) -> bool:
+        """With the existence belief, a robot standing still (dwelling at a target) takes a
+        keyframe every ``still_keyframe_period_s``: the target is looked at again."""
+        v, last = self.verification, self._last_keyframe
+        if v is None or v.still_keyframe_period_s <= 0 or last is None:
+            return False
+        return frame.header.stamp_s - last.stamp_s >= v.still_keyframe_period_s - 1e-9
 
     async def _ask_related(self) -> None:
         limit = self.settings.perception.related_attempts
@@ -186,8 +201,13 @@ class PerceptionService:
             return None
         self._last_keyframe = self._viewpoint(frame)
         self.counters["keyframes"] += 1
-        outcome = self.builder.add_keyframe(frame.pose, analysis, frame.depth_m.to_array(), k)
+        outcome = self.builder.add_keyframe(
+            frame.pose, analysis, frame.depth_m.to_array(), k, frame.camera_height_m
+        )
         self.counters["detections_fused"] += outcome.fused
+        if self.verification is not None:
+            self.counters["prototype_misses"] += outcome.missed
+            self.counters["prototypes_retired"] += outcome.retired
         self.counters["detections_low_confidence"] += outcome.low_confidence
         self.counters["detections_no_depth"] += outcome.no_depth
         return analysis

@@ -10,6 +10,7 @@ its progress along it.
 from __future__ import annotations
 
 import argparse
+import math
 from collections.abc import Callable, Sequence
 from functools import partial
 
@@ -43,6 +44,7 @@ from services.planner.strategies.fuel import FuelP
 from services.planner.strategies.greedy_st import GreedySt
 from services.planner.strategies.known_map import KnownMap, Oracle
 from services.planner.strategies.percep_ltl import PercepLtl
+from services.planner.strategies.verified import CoExploreVerified
 from services.planner.strategies.vlfm import VlfmP
 from services.planner.supervisor import Supervisor
 from services.planner.world_model import MissionView, PlanningInputs
@@ -53,6 +55,7 @@ STRATEGIES: dict[str, Callable[..., Strategy]] = {
     "frontier_then_target": FrontierThenTarget,
     "coexplore": CoExplore,
     "coexplore_no_hints": partial(CoExplore, hints=False),
+    "coexplore_verified": CoExploreVerified,
     "known_map": KnownMap,
     "fuel": FuelP,
     "vlfm": VlfmP,
@@ -61,6 +64,8 @@ STRATEGIES: dict[str, Callable[..., Strategy]] = {
 }
 #: A new goal within this distance [m] of the current one is the same goal.
 SAME_GOAL_M = 0.3
+#: Within this distance [m] of a waypoint with a target to face, the robot turns to it.
+FACE_RADIUS_M = 0.25
 
 
 class PlannerService:
@@ -98,6 +103,9 @@ class PlannerService:
         self.turning_rad = 0.0
         #: The frontier waypoint the robot is heading for (it looks around on arrival).
         self.frontier_goal: tuple[float, float] | None = None
+        #: The goal that turns the robot to face its target (re-sent unchanged while the
+        #: waypoint stays the same), and the waypoint it was for.
+        self.facing: tuple[tuple[float, float], NavGoal] | None = None
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
@@ -209,12 +217,52 @@ class PlannerService:
             notes.append(f"no progress: banned {chosen[0].label if chosen else 'nothing'}")
             self._start_turn(ctx, now, 2 * np.pi, slack_s=2.0)
         elif chosen is not None:
-            self._publish_goal(ctx, chosen[0], path=chosen[1])
+            if not self._face(ctx, chosen[0]):
+                self._publish_goal(ctx, chosen[0], path=chosen[1])
             kind = chosen[0].kind
             self.frontier_goal = (chosen[0].x_m, chosen[0].y_m) if kind == "frontier" else None
         else:
             self._publish_goal(ctx, None, stop=True)
         self.last_detail = "; ".join(notes)
+
+    def _face(self, ctx: TickContext, waypoint: Waypoint) -> bool:
+        """With the existence belief's ``belief_values``: at a waypoint with a target to
+        face, turn the camera to it before dwelling (the dwell then verifies the target).
+        True when the facing goal went out (this cycle's goal)."""
+        v = self.settings.verification
+        if not (self.settings.verified and v.belief_values) or waypoint.face_xy_m is None:
+            self.facing = None
+            return False
+        assert self.pose is not None
+        spot = (waypoint.x_m, waypoint.y_m)
+        if self.facing is not None and math.dist(self.facing[0], spot) <= SAME_GOAL_M:
+            key = keys.nav_goal(self.robot)
+            ctx.publish(key, self.facing[1].model_copy(update={"header": ctx.header(key)}))
+            return True  # the same goal again: the base keeps turning or dwelling
+        self.facing = None
+        robot = (self.pose.x_m, self.pose.y_m)
+        if math.dist(robot, spot) > FACE_RADIUS_M:
+            return False
+        fx, fy = waypoint.face_xy_m
+        bearing = math.atan2(fy - robot[1], fx - robot[0])
+        error = (bearing - self.pose.yaw_rad + math.pi) % (2 * math.pi) - math.pi
+        if abs(error) <= math.radians(v.face_tolerance_deg):
+            return False
+        self.goal_id += 1
+        self.goal_xy, self.goal_dwell_s, self.goal_turn_rad = spot, waypoint.dwell_s, error
+        key = keys.nav_goal(self.robot)
+        goal = NavGoal(
+            header=ctx.header(key),
+            goal_id=self.goal_id,
+            goal=Pose2D(x_m=spot[0], y_m=spot[1], yaw_rad=bearing),
+            path_xy_m=NDArray.from_array(np.array([spot], dtype=np.float64)),
+            dwell_s=waypoint.dwell_s,
+            turn_rad=error,
+        )
+        ctx.publish(key, goal)
+        ctx.counters["facing_turns"] += 1
+        self.facing = (spot, goal)
+        return True
 
     def _publish_plan(
         self,

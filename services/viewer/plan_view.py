@@ -28,6 +28,7 @@ KIND_COLOURS: dict[str, tuple[float, float, float]] = {
     "semantic_object": (0.95, 0.6, 0.1),
     "semantic_room": (0.7, 0.4, 0.95),
     "mission": (0.2, 0.95, 0.3),
+    "look": (0.95, 0.95, 0.3),
 }
 SEMANTIC_KINDS = ("semantic_object", "semantic_room")
 

@@ -30,6 +30,8 @@ class Waypoint:
     cost: float
     label: str = ""
     dwell_s: float = 0.0
+    #: The point [m] the camera should face on arrival (a mission target), if any.
+    face_xy_m: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)

@@ -196,7 +196,8 @@ class CoExplore:
         candidates: list[Waypoint] = []
         forbidden: list[Circle] = []
         notes: list[str] = []
-        mapped = frozenset(o.category for o in inputs.objects)
+        objects = self.objects(inputs, settings)
+        mapped = frozenset(o.category for o in objects)
         mission = inputs.mission
         pending: set[str] = set()
         if mission is not None:
@@ -221,14 +222,14 @@ class CoExplore:
                     if successor(dfa, q2, (atom,)) not in blocking:
                         pending.add(mission.category(atom))
             pending -= mapped
-            for obj in inputs.objects:
+            for obj in objects:
                 if obj.category in banned:
                     forbidden.extend(forbidden_discs(obj, r_visit + FORBIDDEN_MARGIN_M))
             for category, successors in advancing.items():
                 v_m = min(values.value[s] for s in successors)
                 atoms = [a for a in dfa.atoms if mission.category(a) == category]
                 dwell = max(mission.dwell_s(a) for a in atoms) + DWELL_MARGIN_S
-                for obj in inputs.objects:
+                for obj in objects:
                     if obj.category != category:
                         continue
                     spot = target_spot(geometry, obj, settings)
@@ -240,11 +241,15 @@ class CoExplore:
                             "mission",
                             spot[0],
                             spot[1],
-                            v_m,
+                            self.mission_value(obj, v_m, settings),
                             0.0,
                             f"{category}#{obj.object_id}",
                             dwell,
+                            (obj.x_m, obj.y_m),
                         )
+                    )
+                    candidates += self.extra_waypoints(
+                        obj, candidates[-1], inputs, geometry, forbidden, settings
                     )
         if self.hints:
             candidates += self._semantic(inputs, geometry, pending, forbidden, settings)
@@ -254,13 +259,44 @@ class CoExplore:
             return PlanDecision((), tuple(forbidden), tuple(notes))
         xy = np.array([[w.x_m, w.y_m] for w in candidates], dtype=np.float64)
         robot_row, pairwise = geometry.distance_step(xy)
-        order = greedy_order(robot_row, pairwise, [w.value for w in candidates], p.gamma_m)
+        order = self.order(robot_row, pairwise, [w.value for w in candidates], settings)
         plan = tuple(
-            Waypoint(w.kind, w.x_m, w.y_m, w.value, cost, w.label, w.dwell_s)
+            Waypoint(w.kind, w.x_m, w.y_m, w.value, cost, w.label, w.dwell_s, w.face_xy_m)
             for j, cost in order
             for w in (candidates[j],)
         )
         return PlanDecision(plan, tuple(forbidden), tuple(notes))
+
+    # -- what a variant may change (the paper's choices here) ---------------------------
+    def objects(self, inputs: PlanningInputs, settings: Settings) -> tuple[ObjectNode, ...]:
+        """The objects planned with: every prototype of S_k (paper §IV-A)."""
+        return inputs.objects
+
+    def mission_value(self, obj: ObjectNode, v_m: float, settings: Settings) -> float:
+        """The value of a mission waypoint at ``obj``: v_m of eq. 8."""
+        return v_m
+
+    def extra_waypoints(
+        self,
+        obj: ObjectNode,
+        target: Waypoint,
+        inputs: PlanningInputs,
+        geometry: Geometry,
+        forbidden: Sequence[Circle],
+        settings: Settings,
+    ) -> list[Waypoint]:
+        """Waypoints beside the mission waypoint ``target`` at ``obj``: none in the paper."""
+        return []
+
+    def order(
+        self,
+        robot_row: npt.NDArray[np.float64],
+        pairwise: npt.NDArray[np.float64],
+        values: Sequence[float],
+        settings: Settings,
+    ) -> list[tuple[int, float]]:
+        """The plan order: the greedy eq. 10."""
+        return greedy_order(robot_row, pairwise, values, settings.planner.gamma_m)
 
     def _semantic(
         self,
@@ -278,7 +314,7 @@ class CoExplore:
             related = set(inputs.related.get(category, ()))
             if not related:
                 continue
-            members = [o for o in inputs.objects if o.category in related]
+            members = [o for o in self.objects(inputs, settings) if o.category in related]
             sites: list[tuple[WaypointKind, float, float, float, str]] = []
             for cluster in cluster_objects(members, p.cluster_radius_m):
                 cx, cy = centroid(cluster)
