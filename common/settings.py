@@ -35,8 +35,11 @@ class SupervisorParams(BaseModel):
     stuck_s: float = Field(default=15.0, gt=0.0)
     #: A stuck goal bans waypoints within this distance [m] of it ...
     ban_radius_m: float = Field(default=0.6, ge=0.0)
-    #: ... for this long [s].
+    #: ... for this long [s]; so is the spot the path led to next, this far [m] ahead of
+    #: the robot, as a disc of this radius [m] paths avoid (0: none).
     ban_s: float = Field(default=60.0, ge=0.0)
+    blocked_ahead_m: float = Field(default=0.35, gt=0.0)
+    blocked_radius_m: float = Field(default=0.15, ge=0.0)
     #: Recoveries without progress in between before giving up.
     max_recoveries: int = Field(default=3, ge=1)
     #: On reaching a frontier waypoint, turn in place this much [rad] (the lidar sees

@@ -106,6 +106,8 @@ class PlannerService:
         #: The goal that turns the robot to face its target (re-sent unchanged while the
         #: waypoint stays the same), and the waypoint it was for.
         self.facing: tuple[tuple[float, float], NavGoal] | None = None
+        #: The path of the goal being followed [m] (a recovery blocks the way ahead on it).
+        self.path_xy_m: np.ndarray = np.zeros((0, 2))
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
@@ -200,11 +202,12 @@ class PlannerService:
             self._start_turn(ctx, now, sup.params.frontier_look_rad, slack_s=1.0)
             return
         chosen: tuple[Waypoint, np.ndarray] | None = None
+        avoid = (*decision.forbidden, *sup.blocked_discs(now))
         for waypoint in decision.waypoints:
             if sup.is_banned(waypoint.x_m, waypoint.y_m, now):
                 ctx.counters["banned_waypoints"] += 1
                 continue
-            path = geometry.path_to(waypoint.x_m, waypoint.y_m, decision.forbidden)
+            path = geometry.path_to(waypoint.x_m, waypoint.y_m, avoid)
             if path is not None:
                 chosen = (waypoint, path)
                 break
@@ -215,6 +218,8 @@ class PlannerService:
         if sup.watch(robot_xy, now, dfa_state, goal_xy, dwell):
             ctx.counters["recoveries"] += 1
             notes.append(f"no progress: banned {chosen[0].label if chosen else 'nothing'}")
+            if sup.block_ahead(robot_xy, [tuple(p) for p in self.path_xy_m], now) is not None:
+                ctx.counters["blocked_spots"] += 1
             self._start_turn(ctx, now, 2 * np.pi, slack_s=2.0)
         elif chosen is not None:
             if not self._face(ctx, chosen[0]):
@@ -342,6 +347,7 @@ class PlannerService:
         self.goal_xy = None if stop else xy
         self.goal_dwell_s = waypoint.dwell_s if waypoint is not None else 0.0
         self.goal_turn_rad = None
+        self.path_xy_m = np.zeros((0, 2)) if path is None else np.asarray(path).reshape(-1, 2)
         key = keys.nav_goal(self.robot)
         ctx.publish(
             key,

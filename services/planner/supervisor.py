@@ -13,8 +13,12 @@ behaviour tree would:
 - **Watch progress.** Progress is the robot moving ``progress_m`` away from where it was,
   or the mission state changing. A stay at a waypoint counts as progress for the
   waypoint's dwell plus ``stuck_s``. With no progress for ``stuck_s`` the goal is
-  *banned* (waypoints within ``ban_radius_m`` of it are skipped for ``ban_s``), the robot
-  turns in place (a recovery that also lets perception look again), and planning goes on.
+  *banned* (waypoints within ``ban_radius_m`` of it are skipped for ``ban_s``), the spot
+  the path led to next (``blocked_ahead_m`` along it) is *blocked* for as long (a disc of
+  ``blocked_radius_m`` that paths avoid, as a bumper's mark in a costmap: what stopped the
+  robot is often a passage the map shows open, e.g. under a sofa's edge, and every other
+  goal behind it would fail the same way), the robot turns in place (a recovery that also
+  lets perception look again), and planning goes on.
 - **Look where exploration leads.** On reaching a frontier waypoint the robot turns in
   place (``frontier_look_rad``) unless it already looked around within
   ``frontier_look_spacing_m``: with a 110° lidar, what lies beside a frontier is
@@ -30,6 +34,7 @@ Pure: the node feeds it poses and times [s]; distances in metres, angles in radi
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from common.settings import SupervisorParams
@@ -53,6 +58,8 @@ class Supervisor:
     recoveries: int = 0
     #: (x, y, until [s]) of banned goals.
     banned: list[tuple[float, float, float]] = field(default_factory=list)
+    #: (x, y, until [s]) of blocked spots: discs paths avoid.
+    blocked: list[tuple[float, float, float]] = field(default_factory=list)
     gave_up: str = ""
     #: A recovery or look-around turn is under way until this time [s].
     recovering_until_s: float = -1.0
@@ -82,6 +89,26 @@ class Supervisor:
         self.banned = [b for b in self.banned if b[2] > now_s]
         r = self.params.ban_radius_m
         return any(math.hypot(x_m - bx, y_m - by) < r for bx, by, _ in self.banned)
+
+    def block_ahead(
+        self, xy: tuple[float, float], path_xy_m: Sequence[tuple[float, float]], now_s: float
+    ) -> tuple[float, float] | None:
+        """Block the first point of the path at least ``blocked_ahead_m`` from the robot
+        (the way it could not go) until ``now_s + ban_s``; that point, or None."""
+        p = self.params
+        if p.blocked_radius_m <= 0.0:
+            return None
+        for x, y in path_xy_m:
+            if math.dist(xy, (x, y)) >= p.blocked_ahead_m:
+                self.blocked.append((float(x), float(y), now_s + p.ban_s))
+                return (float(x), float(y))
+        return None
+
+    def blocked_discs(self, now_s: float) -> tuple[tuple[float, float, float], ...]:
+        """The blocked spots now, as (x, y, radius) discs [m]."""
+        self.blocked = [b for b in self.blocked if b[2] > now_s]
+        r = self.params.blocked_radius_m
+        return tuple((x, y, r) for x, y, _ in self.blocked)
 
     def watch(
         self,

@@ -37,6 +37,8 @@ BaseStatus = Literal["idle", "turning", "following", "dwelling", "done", "blocke
 _SUBSTEP_S = 0.02
 #: A contact ends when the robot is this much farther than its radius from obstacles.
 _CONTACT_RELEASE_M = 0.03
+#: After a bumper contact the base turns in place until the carrot is this close to ahead.
+_ALIGNED_RAD = 0.05
 #: How many segments ahead of the current one the projection may jump.
 _PROGRESS_WINDOW = 50
 
@@ -94,6 +96,8 @@ class _Follow:
     status: BaseStatus = "following"
     #: what is left of the turn in place [rad] (its sign is the direction)
     turn_left_rad: float = 0.0
+    #: after a bumper contact: turn in place to the carrot before driving again
+    align: bool = False
 
 
 @dataclass
@@ -169,7 +173,9 @@ class DiffDriveBase:
             # Like a controller's recovery: try the same goal again after a while.
             follow.blocked_s += h_s
             if follow.blocked_s >= self.params.blocked_retry_s - 1e-9:
-                follow.status, follow.blocked_s = "following", 0.0
+                # Then face the way on before moving (an arc from a bad heading hits the
+                # same obstacle again), as a local planner rotates in place.
+                follow.status, follow.blocked_s, follow.align = "following", 0.0, True
         if follow is None or follow.status in ("stopped", "blocked", "done", "idle"):
             return 0.0, 0.0
         p = self.params
@@ -201,8 +207,12 @@ class DiffDriveBase:
         if ld < 1e-9:
             return 0.0, 0.0
         alpha = wrap_angle(math.atan2(dy, dx) - self.yaw_rad)
-        if abs(alpha) > p.turn_in_place_rad:
-            return 0.0, math.copysign(p.w_max_radps, alpha)
+        if follow.align and abs(alpha) <= _ALIGNED_RAD:
+            follow.align = False
+        if abs(alpha) > p.turn_in_place_rad or follow.align:
+            # Slow down to end the turn on the heading: w <= sqrt(2 alpha |alpha|).
+            w = min(p.w_max_radps, math.sqrt(2.0 * p.alpha_max_radps2 * abs(alpha)))
+            return 0.0, math.copysign(w if follow.align else p.w_max_radps, alpha)
         # Brake to stop at the goal: v <= sqrt(2 a d), and creep in the last centimetres.
         v = min(p.v_max_mps, math.sqrt(2.0 * p.a_max_mps2 * max(remaining, 0.0)))
         v = max(v, min(0.05, p.v_max_mps))

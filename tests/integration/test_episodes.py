@@ -32,3 +32,13 @@ def test_mission_on_an_absent_object_ends_infeasible(tmp_path: Path) -> None:
 def test_the_papers_strategy_accomplishes_the_mission() -> None:
     result = run_in_process(seed=4, house="generated", strategy="coexplore")
     assert result.summary is not None and result.summary.outcome == "accepted"
+
+
+def test_a_robot_squeezed_between_sofa_and_table_gets_out_and_finds_the_fridge() -> None:
+    """Seed 2 of the two-room house: at 31 s the robot stands in the 0.4 m gap between
+    the sofa and the coffee table, heading off its path; a base that only arcs forward
+    touched the table for ever and the mission ended INFEASIBLE at 98 s."""
+    result = run_in_process(seed=2)
+    assert result.summary is not None
+    assert result.summary.outcome == "accepted" and result.summary.gt_satisfied
+    assert result.summary.stuck_s < 15.0

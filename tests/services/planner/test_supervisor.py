@@ -65,3 +65,16 @@ def test_a_dwell_at_the_goal_is_not_stuck() -> None:
         assert not sup.watch((1.0, 1.0), t, 0, (1.1, 1.0), 30.0)
         t += 0.5
     assert sup.watch((1.0, 1.0), 40.0, 0, (1.1, 1.0), 30.0)
+
+
+def test_a_recovery_blocks_the_way_ahead_on_the_path_for_a_while() -> None:
+    p = SupervisorParams()
+    sup = Supervisor(p)
+    path = [(0.0, 0.0), (0.2, 0.0), (0.4, 0.0), (0.8, 0.0)]
+    spot = sup.block_ahead((0.0, 0.0), path, now_s=10.0)
+    assert spot == (0.4, 0.0)  # the first point at least blocked_ahead_m (0.35 m) ahead
+    assert sup.blocked_discs(10.0 + p.ban_s - 1.0) == ((0.4, 0.0, p.blocked_radius_m),)
+    assert sup.blocked_discs(10.0 + p.ban_s) == ()
+    assert sup.block_ahead((0.0, 0.0), [(0.0, 0.0), (0.1, 0.0)], 20.0) is None
+    off = Supervisor(SupervisorParams(blocked_radius_m=0.0))
+    assert off.block_ahead((0.0, 0.0), path, 0.0) is None

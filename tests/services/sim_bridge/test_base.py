@@ -247,3 +247,20 @@ def test_a_turn_in_place_turns_the_angle_then_follows_the_path() -> None:
     assert base.status == "done"
     assert turned == pytest.approx(2 * math.pi, abs=0.05)
     assert (base.x_m, base.y_m) == (x, y)  # in place
+
+
+def test_after_a_contact_the_base_faces_the_path_before_driving_on() -> None:
+    """Between the sofa and the coffee table of the two-room house (clearance 0.2 m),
+    heading 0.4 rad off the path: the first arc touches the coffee table; on the retry
+    the base turns in place to the path and follows it out, instead of touching the table
+    again and again for ever (a robot frozen there for the rest of an episode)."""
+    base = _base(2.42, 3.65, -0.36)
+    assert base.clearance_at(2.42, 3.65) == pytest.approx(0.2)
+    goal = BaseGoal(np.array([[2.42, 3.65], [2.82, 3.67], [3.18, 3.67], [3.5, 3.67]]), goal_id=1)
+    for _ in range(200):
+        base.step(0.1, goal)
+        if base.status == "done":
+            break
+    assert base.status == "done"
+    assert base.x_m > 3.3
+    assert base.collisions == 1
