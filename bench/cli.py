@@ -7,14 +7,15 @@ import importlib
 import sys
 
 BENCHMARKS: dict[str, str] = {
-    "ltlf": "LTLf compiler against LTLf2DFA and MONA (issue: missions)",
-    "geometry": "occupancy grid, frontiers, geodesic distances (issue: mapping)",
+    "ltlf": "LTLf compiler against LTLf2DFA and MONA",
+    "geometry": "occupancy grid, frontiers, geodesic distances",
     "bus": "ping-pong latency of the Bus against raw zenoh; lockstep overhead",
     "perception": "scene-graph prototypes against ground truth with the VLM stub",
     "world": "simulated sensors and house generation",
     "table1": "the paper's Table I: five mission families x methods, judged on the ground truth",
     "table2": "the paper's Table II: ablation of the semantic hints",
     "table4": "the paper's Table IV: value sensitivity sweeps",
+    "verified": "coexplore_verified against coexplore, and each of its mechanisms turned off",
     "episode": "real-time factor of whole episodes: benchmark path against full fidelity",
 }
 #: Benchmarks whose module is not ``bench/<NAME>.py``.

@@ -65,7 +65,15 @@ def _strategies() -> tuple[str, ...]:
 
 def table1_kind() -> TableKind:
     names = _strategies()
-    order = ("known_map", "fuel", "vlfm", "greedy_st", "percep_ltl", "coexplore")
+    order = (
+        "known_map",
+        "fuel",
+        "vlfm",
+        "greedy_st",
+        "percep_ltl",
+        "coexplore",
+        "coexplore_verified",
+    )
     methods = tuple(n for n in order if n in names) or ("coexplore",)
     if "frontier_then_target" in names and len(methods) < 3:
         methods = (*methods, "frontier_then_target")
@@ -117,7 +125,31 @@ def table4_kind() -> TableKind:
     )
 
 
-KINDS = {"table1": table1_kind, "table2": table2_kind, "table4": table4_kind}
+#: The mechanisms of ``coexplore_verified`` (``settings.verification``), one ablation row each.
+VERIFIED_MECHANISMS = ("retire", "verify_credit", "belief_values", "look_again", "reorder")
+
+
+def verified_kind() -> TableKind:
+    off = tuple(f"coexplore_verified@verification.{m}=false" for m in VERIFIED_MECHANISMS)
+    return TableKind(
+        "verified",
+        "Beyond the paper: missions a mistaken VLM cannot fool (each mechanism turned off)",
+        ("coexplore", "coexplore_verified", *off),
+        ("coexplore", "coexplore_verified"),
+        ("search", "conjunctive", "disjunctive"),
+        houses=4,
+        instantiations=1,
+        starts=2,
+        negative=True,
+    )
+
+
+KINDS = {
+    "table1": table1_kind,
+    "table2": table2_kind,
+    "table4": table4_kind,
+    "verified": verified_kind,
+}
 
 
 def parser(kind: TableKind) -> argparse.ArgumentParser:

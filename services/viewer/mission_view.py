@@ -35,6 +35,15 @@ def mission_json(state: MissionState, dfa: DfaMsg | None, formula: str) -> dict[
         "reason": state.reason,
         "true_atoms": list(state.true_atoms),
         "dwell_progress_s": {k: float(v) for k, v in state.dwell_progress_s.items()},
+        "credits": [
+            {
+                "atom": c.atom,
+                "object_id": int(c.object_id),
+                "belief": float(c.belief),
+                "credited": bool(c.credited),
+            }
+            for c in state.credits
+        ],
         "transitions": len(state.history),
     }
 

@@ -220,6 +220,16 @@ def draw(state: ViewState, png: str | Path) -> None:
             f"true: {', '.join(mission['true_atoms']) or '-'}",
             "dwell: " + ", ".join(f"{k} {v:.1f} s" for k, v in mission["dwell_progress_s"].items()),
         ]
+        credits = mission.get("credits") or []
+        if credits:
+            lines.append(
+                "near: "
+                + ", ".join(
+                    f"{c['atom']} #{c['object_id']} b={c['belief']:.2f}"
+                    + ("" if c["credited"] else " (doubted)")
+                    for c in credits
+                )
+            )
     log = latest.get(topics.MISSION_LOG.name)
     if log is not None:
         lines += ["", *textwrap.wrap("/mission/log (last): " + log.message, 72)]

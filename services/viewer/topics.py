@@ -100,6 +100,20 @@ MISSION_SCHEMA: dict[str, Any] = {
         "reason": {"type": "string", "description": "why the status is final"},
         "true_atoms": {"type": "array", "items": {"type": "string"}},
         "dwell_progress_s": {"type": "object", "additionalProperties": {"type": "number"}},
+        "credits": {
+            "type": "array",
+            "description": "per atom in range: the object, its existence belief, credited",
+            "items": {
+                "type": "object",
+                "properties": {
+                    "atom": {"type": "string"},
+                    "object_id": {"type": "integer"},
+                    "belief": {"type": "number"},
+                    "credited": {"type": "boolean"},
+                },
+                "required": ["atom", "object_id", "belief", "credited"],
+            },
+        },
         "transitions": {"type": "integer", "description": "DFA transitions so far"},
     },
     "required": [
@@ -114,6 +128,7 @@ MISSION_SCHEMA: dict[str, Any] = {
         "reason",
         "true_atoms",
         "dwell_progress_s",
+        "credits",
         "transitions",
     ],
     "additionalProperties": False,
