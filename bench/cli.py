@@ -15,11 +15,12 @@ BENCHMARKS: dict[str, str] = {
     "table1": "the paper's Table I: five mission families x methods, judged on the ground truth",
     "table2": "the paper's Table II: ablation of the semantic hints",
     "table4": "the paper's Table IV: value sensitivity sweeps",
+    "plan": "the bounded 2-opt of coexplore_verified against the greedy order of eq. 10",
     "verified": "coexplore_verified against coexplore, and each of its mechanisms turned off",
     "episode": "real-time factor of whole episodes: benchmark path against full fidelity",
 }
 #: Benchmarks whose module is not ``bench/<NAME>.py``.
-MODULES: dict[str, str] = {"episode": "episode_speed"}
+MODULES: dict[str, str] = {"episode": "episode_speed", "plan": "plan_order"}
 
 
 def main(argv: list[str]) -> int:
