@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bench.progress import Progress
 from common import keys
 
 PING = keys.bench_ping()
@@ -141,8 +142,10 @@ def ping_pong(sizes: list[int], n: int) -> list[dict[str, Any]]:
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     router = open_router((endpoint,))
     rows = []
+    bar = Progress("ping-pong", total=len(sizes), unit="sizes")
     try:
         for size in sizes:
+            bar.advance(detail=f"{size} B")
             row: dict[str, Any] = {"size_bytes": size, "round_trips": n}
             for kind in ("raw", "bus"):
                 echo = subprocess.Popen(
@@ -161,6 +164,7 @@ def ping_pong(sizes: list[int], n: int) -> list[dict[str, Any]]:
             row["ratio_median"] = row["bus_median_us"] / row["raw_median_us"]
             rows.append(row)
     finally:
+        bar.close()
         router.close()  # type: ignore[no-untyped-call]
     return rows
 

@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from bench.pool import EpisodeJob, run_many, warm_up_s
+from bench.progress import Progress
 
 ROOT = Path(__file__).resolve().parents[1]
 PROCTHOR_DEV = ROOT.parent / "shared/data/procthor/dev"
@@ -211,12 +212,19 @@ def _run_path(jobs: Sequence[EpisodeJob], fast: bool, timers: Timers) -> dict[st
 
     rows: list[dict[str, Any]] = []
     totals = {label: Tally() for label in (c.label for c in timers.components)}
-    with timers.installed():
+    with (
+        timers.installed(),
+        Progress(
+            "episodes " + ("fast" if fast else "full"), total=len(jobs), unit="episodes"
+        ) as bar,
+    ):
         for job in jobs:
+            bar.advance(0, detail=job.key)
             timers.reset()
             w0, c0 = time.perf_counter(), time.process_time()
             result = asyncio.run(run_episode(**{**job.options, "fast": fast}))
             wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+            bar.advance()
             for label, tally in timers.reset().items():
                 totals[label].wall_s += tally.wall_s
                 totals[label].cpu_s += tally.cpu_s

@@ -35,6 +35,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
+from bench.progress import Progress
 from common.grid.frontiers import extract_frontiers
 from common.grid.geodesic import components, exact_pairwise, grid_graph, voronoi_pairwise
 from common.grid.geometric_map import GeometricMap, distance_step
@@ -318,9 +319,12 @@ def run(quick: bool) -> dict[str, Any]:
         "growth_size": {},
         "growth_waypoints": {},
     }
+    sizes = (300, 500, 800) if quick else (300, 500, 800, 1000)
+    bar = Progress("geometry", total=2 * houses + len(sizes) + 4, unit="cases")
     for n in (500, 800):
         per_house = []
         for seed in range(houses):
+            bar.advance(detail=f"{n}x{n} house {seed}")
             case = make_case(n, seed)
             exact = exact_step(case)
             per_house.append(
@@ -332,12 +336,15 @@ def run(quick: bool) -> dict[str, Any]:
                 }
             )
         results["sizes"][str(n)] = per_house
-    for n in (300, 500, 800) if quick else (300, 500, 800, 1000):
+    for n in sizes:
+        bar.advance(detail=f"growth {n}x{n}")
         case = make_case(n, 11)
         results["growth_size"][str(n)] = bench_distances(case, repeat)
     for k in (15, 30, 60, 120):
+        bar.advance(detail=f"growth {k} waypoints")
         case = make_case(500, 12, k=k)
         results["growth_waypoints"][str(k)] = bench_distances(case, repeat)
+    bar.close()
     return results
 
 

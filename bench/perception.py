@@ -34,6 +34,7 @@ from typing import Any
 import httpx
 import numpy as np
 
+from bench.progress import Progress
 from common import keys
 from common.bus.service import TickContext
 from common.msgs import CameraFrame, Header, Message, NDArray, Pose2D, PoseStamped, SceneGraph
@@ -262,10 +263,12 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
         models["ideal"] = IDEAL
     reference_s = await reference_round_trip_s()
     results: dict[str, Any] = {"reference_round_trip_s": reference_s, "models": {}}
+    bar = Progress("perception", total=len(models) * len(seeds), unit="houses")
     for name, stub_params in models.items():
         rows: list[Quality] = []
         per_kf: list[float] = []
         for seed in seeds:
+            bar.advance(0, detail=f"{name} house {seed}")
             house = generate_house(seed)
             poses = tour(house, args.spacing_m, args.step_deg)
             quality, elapsed, keyframes = await run_house(
@@ -273,6 +276,7 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
             )
             rows.append(quality)
             per_kf.append(elapsed / max(1, keyframes))
+            bar.advance()
             print(
                 f"{name:<8} house {seed}: {quality.prototypes:3d} prototypes, "
                 f"{quality.instances_seen:3d}/{quality.instances:3d} instances seen, "
@@ -305,6 +309,7 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
             f"(median {summary['median_error_m']:.3f}); {summary['keyframe_s'] * 1e3:.1f} ms "
             f"per keyframe = {summary['keyframe_per_round_trip']:.1f} stub round trips"
         )
+    bar.close()
     results["config"] = {
         "houses": seeds,
         "spacing_m": args.spacing_m,

@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
+from bench.progress import Progress
 from common.world.generator import generate_house
 from common.world.house import House
 from common.world.params import CameraParams, LidarParams, WorldParams
@@ -142,7 +143,10 @@ def bench(quick: bool) -> dict[str, Any]:
     rng = np.random.default_rng(0)
     fov = math.radians(lidar_params.fov_deg)
     beams = -fov / 2 + np.arange(lidar_params.beams) * fov / (lidar_params.beams - 1)
-    for i, house in enumerate(houses[: 3 if quick else 8]):
+    measured = houses[: 3 if quick else 8]
+    bar = Progress("world", total=len(measured), unit="houses")
+    for i, house in enumerate(measured):
+        bar.advance(detail=house.name)
         lidar = Lidar(house, lidar_params)
         cam = Camera(house, cam_params)
         pose = _cycling(_poses(house, n_poses, i))
@@ -155,6 +159,7 @@ def bench(quick: bool) -> dict[str, Any]:
         scan_ref_s.append(_time_per_call(partial(_naive_rays, house, pose, beams, 4.0), 2, 2))
         frame_ref_s.append(_time_per_call(partial(_naive_rays, house, pose, columns, 30.0), 1, 2))
 
+    bar.close()
     sim = Simulator(houses[0], WorldParams(), 0)
     goal = _circle_goal(houses[0])
     sim.base.x_m, sim.base.y_m = float(goal.path_xy_m[0, 0]), float(goal.path_xy_m[0, 1])

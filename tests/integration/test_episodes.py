@@ -42,3 +42,26 @@ def test_a_robot_squeezed_between_sofa_and_table_gets_out_and_finds_the_fridge()
     assert result.summary is not None
     assert result.summary.outcome == "accepted" and result.summary.gt_satisfied
     assert result.summary.stuck_s < 15.0
+
+
+def test_verified_mission_on_absent_objects_ends_infeasible(tmp_path: Path) -> None:
+    """Six kitchen categories the two-room house does not hold, under the stub's default
+    error model (which does hallucinate them, from the kitchen's prior): the robot that
+    doubts what it sees explores, retires what it does not see again, and reports
+    INFEASIBLE, never ACCEPTED."""
+    mission = tmp_path / "absent.yaml"
+    mission.write_text(
+        "name: absent kitchen objects\n"
+        "formula: F (toaster | microwave | stool | chair | coffee | shelf)\n"
+        "atoms:\n  toaster: {object: toaster}\n  microwave: {object: microwave}\n"
+        "  stool: {object: stool}\n  chair: {object: chair}\n"
+        "  coffee: {object: coffee machine}\n  shelf: {object: shelving unit}\n"
+    )
+    present = {o.category for o in load_house("two_room").objects}
+    assert not present & {"toaster", "microwave", "stool", "chair", "coffee machine"}
+    result = run_in_process(
+        seed=0, mission=str(mission), strategy="coexplore_verified", max_sim_time_s=300
+    )
+    assert result.summary is not None
+    assert result.summary.outcome == "infeasible"
+    assert "false_accept" not in result.summary.causes
