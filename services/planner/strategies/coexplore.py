@@ -236,20 +236,18 @@ class CoExplore:
                     if spot is None or inside(spot, forbidden):
                         notes.append(f"{category} #{obj.object_id}: no safe reachable spot")
                         continue
-                    candidates.append(
-                        Waypoint(
-                            "mission",
-                            spot[0],
-                            spot[1],
-                            self.mission_value(obj, v_m, settings),
-                            0.0,
-                            f"{category}#{obj.object_id}",
-                            dwell,
-                            (obj.x_m, obj.y_m),
-                        )
+                    target = Waypoint(
+                        "mission",
+                        spot[0],
+                        spot[1],
+                        self.mission_value(obj, v_m, settings),
+                        0.0,
+                        f"{category}#{obj.object_id}",
+                        dwell,
+                        (obj.x_m, obj.y_m),
                     )
-                    candidates += self.extra_waypoints(
-                        obj, candidates[-1], inputs, geometry, forbidden, settings
+                    candidates += self.target_waypoints(
+                        obj, target, inputs, geometry, forbidden, settings
                     )
         if self.hints:
             candidates += self._semantic(inputs, geometry, pending, forbidden, settings)
@@ -276,7 +274,7 @@ class CoExplore:
         """The value of a mission waypoint at ``obj``: v_m of eq. 8."""
         return v_m
 
-    def extra_waypoints(
+    def target_waypoints(
         self,
         obj: ObjectNode,
         target: Waypoint,
@@ -285,8 +283,8 @@ class CoExplore:
         forbidden: Sequence[Circle],
         settings: Settings,
     ) -> list[Waypoint]:
-        """Waypoints beside the mission waypoint ``target`` at ``obj``: none in the paper."""
-        return []
+        """The waypoints for the mission waypoint ``target`` at ``obj``: itself (W_m)."""
+        return [target]
 
     def order(
         self,

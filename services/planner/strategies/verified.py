@@ -13,10 +13,14 @@ benchmark can show what each buys:
   nothing), and the robot faces the target while it dwells (the camera looks at it, so
   the dwell also verifies it: the planner turns it on arrival);
 - ``look_again``: for a target not yet confirmed, a ``look`` waypoint at a reachable
-  point with a line of sight to it on the known map, within ``look_range_m``, worth the
-  same as the target, when its distance is at most ``look_cost_ratio`` of the distance
-  to the target's spot: seen from there, the target is confirmed or retired before the
-  robot walks all the way. Each target is looked at from one such point once;
+  point 1.5-2.4 m from it with a line of sight on the known map, worth the same as the
+  target, when the robot is within ``look_range_m`` of the target or the viewpoint is at
+  most ``look_cost_ratio`` of the trip to the target's spot: seen whole from there, the
+  target is confirmed or retired before the robot dwells at it (from the dwell spot,
+  within r_visit, the camera sees only part of a bed or a desk and a VLM rarely names
+  it). The look waypoint stands for the target until the robot has looked from there
+  (dwelling at a doubted target could not be credited anyway). Each target is looked at
+  from one such point once;
 - ``reorder``: the greedy order of eq. 10 improved by 2-opt moves over its first
   ``reorder_window`` waypoints on the value-weighted latency Σ_i v_i D_i (D_i the path
   length to waypoint i along the plan: value collected early counts more), kept only if
@@ -41,8 +45,9 @@ from services.planner.strategies.base import Circle, Geometry, Waypoint, inside
 from services.planner.strategies.coexplore import CoExplore, greedy_order
 from services.planner.world_model import PlanningInputs
 
-#: Distances [m] from the target at which look-again viewpoints are tried.
-LOOK_RINGS_M = (1.2, 1.8, 2.4)
+#: Distances [m] from the target at which look-again viewpoints are tried (from 1.5 m a
+#: camera 0.9 m up sees an object standing on the floor whole).
+LOOK_RINGS_M = (1.5, 2.0, 2.4)
 #: Directions tried around the target.
 LOOK_DIRECTIONS = 12
 #: A look-again viewpoint stands this long [s] (keyframes of the still robot) ...
@@ -150,7 +155,7 @@ class CoExploreVerified(CoExplore):
             return v_m
         return obj.existence * v_m
 
-    def extra_waypoints(
+    def target_waypoints(
         self,
         obj: ObjectNode,
         target: Waypoint,
@@ -161,23 +166,24 @@ class CoExploreVerified(CoExplore):
     ) -> list[Waypoint]:
         v = settings.verification
         if not v.look_again or obj.existence >= v.confirm_at or obj.object_id in self.looked:
-            return []
+            return [target]
         robot = inputs.robot_xy_m
-        if math.dist(robot, (obj.x_m, obj.y_m)) <= LOOK_RINGS_M[0]:
-            self.looked.add(obj.object_id)  # near enough: it is being looked at
-            return []
+        # Near the target, a viewpoint is a short step back, worth it whatever the ratio:
+        # from its dwell spot the camera sees only part of the object (a desk's top edge).
+        near = math.dist(robot, (obj.x_m, obj.y_m)) <= v.look_range_m
         spot = self.look_spots.get(obj.object_id)
         if spot is None:
-            spot = self._look_spot(obj, target, inputs, geometry, forbidden, settings)
+            spot = self._look_spot(obj, target, inputs, geometry, forbidden, settings, near)
             if spot is None:
-                self.looked.add(obj.object_id)  # no cheaper viewpoint: walk to it
-                return []
+                if near:
+                    self.looked.add(obj.object_id)  # no viewpoint at all: dwell at it
+                return [target]  # (far: none cheap enough yet; asked again next stage)
             self.look_spots[obj.object_id] = spot
         if math.dist(robot, spot) < LOOK_ARRIVED_M:
             self.look_cycles[obj.object_id] = self.look_cycles.get(obj.object_id, 0) + 1
             if self.look_cycles[obj.object_id] > LOOK_CYCLES:
                 self.looked.add(obj.object_id)  # looked from there: the belief has its say
-                return []
+                return [target]
         return [
             Waypoint(
                 "look",
@@ -199,9 +205,10 @@ class CoExploreVerified(CoExplore):
         geometry: Geometry,
         forbidden: Sequence[Circle],
         settings: Settings,
+        near: bool = False,
     ) -> tuple[float, float] | None:
         """The nearest reachable viewpoint of ``obj`` with a line of sight, if it is at most
-        ``look_cost_ratio`` of the trip to ``target``."""
+        ``look_cost_ratio`` of the trip to ``target`` (any, when the robot is ``near``)."""
         v = settings.verification
         info = inputs.info
         origin = (info.origin_x_m, info.origin_y_m)
@@ -225,7 +232,9 @@ class CoExploreVerified(CoExplore):
         d = geometry.robot_distances(xy)
         trip = float(d[-1])
         best = int(np.argmin(d[:-1]))
-        if not np.isfinite(trip) or not np.isfinite(d[best]) or d[best] > v.look_cost_ratio * trip:
+        if not np.isfinite(d[best]):
+            return None
+        if not near and (not np.isfinite(trip) or d[best] > v.look_cost_ratio * trip):
             return None
         return spots[best]
 

@@ -124,3 +124,12 @@ def test_two_opt_never_worsens_and_finds_the_best_small_order() -> None:
         key=lambda o: plan_latency(o, robot_row, pairwise, values),
     )
     assert two_opt([3, 2, 1, 0], robot_row, pairwise, values, 4) == list(best)
+
+
+def test_at_a_doubted_target_the_robot_steps_back_to_see_it_whole() -> None:
+    # the robot 1 m from a doubted fridge: its dwell spot is nearer than any viewpoint, but
+    # from there the camera sees only part of it; a viewpoint 1.5-2.4 m away is offered
+    decision = decide(CoExploreVerified(), (fridge(1, 2.0, 2.5, 0.73),))
+    looks = [w for w in decision.waypoints if w.kind == "look"]
+    assert len(looks) == 1
+    assert 1.25 <= np.hypot(looks[0].x_m - 2.0, looks[0].y_m - 2.5) <= 2.6
