@@ -127,14 +127,15 @@ class SceneGraphBuilder:
                 p.depth_max_m,
                 p.depth_box_inner_fraction,
             )
+            category = self.matcher.canonical(det.label)
+            if category:
+                named.add(category)
             if z is None:
                 no_depth += 1
                 continue
             x_m, y_m = project_box(det.box_px, z, intrinsics, pose)
-            category = self.matcher.canonical(det.label)
             if not category:
                 continue
-            named.add(category)
             surface = surface_points(
                 depth_m,
                 det.box_px,

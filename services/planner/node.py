@@ -314,6 +314,7 @@ class PlannerService:
         if new or self.goal_xy is None or self.goal_turn_rad != turn_rad:
             self.goal_id += 1
         self.goal_xy, self.goal_dwell_s, self.goal_turn_rad = xy, 0.0, turn_rad
+        self.facing = None
         key = keys.nav_goal(self.robot)
         ctx.publish(
             key,
@@ -347,6 +348,7 @@ class PlannerService:
         self.goal_xy = None if stop else xy
         self.goal_dwell_s = waypoint.dwell_s if waypoint is not None else 0.0
         self.goal_turn_rad = None
+        self.facing = None
         self.path_xy_m = np.zeros((0, 2)) if path is None else np.asarray(path).reshape(-1, 2)
         key = keys.nav_goal(self.robot)
         ctx.publish(
