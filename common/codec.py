@@ -60,8 +60,11 @@ def decode(payload: bytes, expected: type[Message] | tuple[type[Message], ...]) 
                 return cls.model_validate(body)
             except ValidationError as exc:
                 raise DecodeError(f"invalid {name}: {exc.error_count()} errors: {exc}") from exc
-            except (TypeError, ValueError, RecursionError) as exc:
-                raise DecodeError(f"invalid {name}: {exc}") from exc
+            except Exception as exc:
+                # A validator that trips over hostile input (an OverflowError, a
+                # MemoryError from a size that slipped through) is a bad message too:
+                # it must never escape into a receiver's input task.
+                raise DecodeError(f"invalid {name}: {type(exc).__name__}: {exc}") from exc
     raise DecodeError(f"got {name!r}, expected {[c.__name__ for c in allowed]}")
 
 

@@ -5,6 +5,11 @@ Models are pydantic v2, frozen, ``extra="forbid"``; each top-level message carri
 snapshots in ``tests/contract/schemas/`` enforce it). Arrays travel as :class:`NDArray`
 (bytes + shape + dtype), never as lists. Units are in the field names: ``_m`` metres,
 ``_rad`` radians, ``_s`` seconds (sim time in lockstep, wall time in real time).
+
+Every message comes from the network, so a model accepts only what a receiver can hold:
+no NaN or infinity in any float field (arrays may hold ``inf``: a beam that hit nothing),
+and the sizes below (arrays, scans, grids, paths, images, mission texts) are bounded, so
+one message can neither exhaust a receiver's memory nor stall it.
 """
 
 from __future__ import annotations
@@ -21,10 +26,32 @@ _ALLOWED_DTYPES = frozenset(
 )
 
 
-class Model(BaseModel):
-    """Base of every wire model: immutable, unknown fields rejected."""
+#: Bounds of what one message may claim (receivers allocate from these).
+MAX_ARRAY_DIMS = 4
+#: Any one dimension of an array [elements].
+MAX_ARRAY_DIM = 1 << 24
+#: Beams of one scan (the simulated lidar has a few hundred).
+MAX_SCAN_BEAMS = 16_384
+#: Range of a lidar or depth camera [m]: far beyond any room, short of a grid that
+#: would cover a town.
+MAX_RANGE_M = 100.0
+#: Cells of an occupancy grid (4096 x 4096: 205 m x 205 m at 0.05 m).
+MAX_GRID_CELLS = 4096 * 4096
+#: Points of a navigation path.
+MAX_PATH_POINTS = 100_000
+#: Bytes of an encoded camera image, and pixels of a depth image.
+MAX_IMAGE_BYTES = 32 * 1024 * 1024
+MAX_IMAGE_PIXELS = 4096 * 4096
+#: Characters of a mission formula and atoms of a mission (the compiler has its own
+#: bounds of time and memory: :class:`common.ltlf.params.CompileLimits`).
+MAX_FORMULA_CHARS = 20_000
+MAX_MISSION_ATOMS = 64
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+
+class Model(BaseModel):
+    """Base of every wire model: immutable, unknown fields rejected, floats finite."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class Message(Model):
@@ -44,12 +71,20 @@ class NDArray(Model):
     def _check_size(self) -> NDArray:
         if self.dtype not in _ALLOWED_DTYPES:
             raise ValueError(f"dtype {self.dtype!r} not allowed")
-        if any(s < 0 for s in self.shape):
-            raise ValueError("negative dimension")
-        expected = int(np.prod(self.shape, dtype=np.int64)) * np.dtype(self.dtype).itemsize
+        if len(self.shape) > MAX_ARRAY_DIMS:
+            raise ValueError(f"{len(self.shape)} dimensions (at most {MAX_ARRAY_DIMS})")
+        if any(s < 0 or s > MAX_ARRAY_DIM for s in self.shape):
+            raise ValueError(f"dimension out of [0, {MAX_ARRAY_DIM}] in {self.shape}")
+        # Python integers: a numpy product would wrap around (2**32 x 2**32 -> 0).
+        expected = math.prod(self.shape) * np.dtype(self.dtype).itemsize
         if expected != len(self.data):
             raise ValueError(f"{len(self.data)} bytes for shape {self.shape} {self.dtype}")
         return self
+
+    @property
+    def size(self) -> int:
+        """Number of elements."""
+        return math.prod(self.shape)
 
     @classmethod
     def from_array(cls, array: npt.ArrayLike) -> NDArray:
@@ -76,6 +111,13 @@ class Header(Model):
     stamp_s: float
     seq: int = Field(ge=0)
     tick: int = -1
+    #: The episode this message belongs to (``Settings.episode_id``; empty: any).
+    #: Receivers drop messages of another episode, so an orphaned process of an earlier
+    #: run cannot feed this one.
+    episode: str = ""
+    #: The publishing session (a random id per process): sequence numbers are checked
+    #: per publisher, so a restarted producer or a stranger starts its own count.
+    publisher: str = ""
 
 
 class Pose2D(Model):
@@ -89,7 +131,7 @@ class Pose2D(Model):
 class PoseStamped(Message):
     """The robot's pose (odometry/localization), ``sensors/pose``."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     pose: Pose2D
     linear_mps: float = 0.0
@@ -102,20 +144,29 @@ class LaserScan(Message):
     """A 2D lidar scan, ``sensors/scan``. Beam i points at ``angle_min_rad + i*increment``
     relative to the robot heading; ``ranges_m`` is float32, ``inf`` where nothing was hit."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     pose: Pose2D
     angle_min_rad: float
     angle_increment_rad: float
-    range_max_m: float
+    range_max_m: float = Field(gt=0.0, le=MAX_RANGE_M)
     ranges_m: NDArray
+
+    @model_validator(mode="after")
+    def _check_beams(self) -> LaserScan:
+        r = self.ranges_m
+        if r.dtype not in ("float32", "float64") or len(r.shape) != 1:
+            raise ValueError(f"ranges_m must be 1-D float, got {r.shape} {r.dtype}")
+        if r.shape[0] > MAX_SCAN_BEAMS:
+            raise ValueError(f"{r.shape[0]} beams (at most {MAX_SCAN_BEAMS})")
+        return self
 
 
 class CameraIntrinsics(Model):
     """Pinhole intrinsics in pixels of the transmitted image."""
 
-    width_px: int = Field(gt=0)
-    height_px: int = Field(gt=0)
+    width_px: int = Field(gt=0, le=MAX_ARRAY_DIM)
+    height_px: int = Field(gt=0, le=MAX_ARRAY_DIM)
     fx_px: float
     fy_px: float
     cx_px: float
@@ -130,7 +181,7 @@ class CameraFrame(Message):
     the camera sits at ``camera_height_m`` looking along the heading.
     """
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     pose: Pose2D
     rgb: bytes
@@ -138,6 +189,20 @@ class CameraFrame(Message):
     depth_m: NDArray
     intrinsics: CameraIntrinsics
     camera_height_m: float = 0.9
+
+    @model_validator(mode="after")
+    def _check_image(self) -> CameraFrame:
+        if len(self.rgb) > MAX_IMAGE_BYTES:
+            raise ValueError(f"{len(self.rgb)} image bytes (at most {MAX_IMAGE_BYTES})")
+        d = self.depth_m
+        if d.dtype not in ("float32", "float64") or len(d.shape) not in (1, 2):
+            raise ValueError(f"depth_m must be (H, W) or (W,) float, got {d.shape} {d.dtype}")
+        if d.size > MAX_IMAGE_PIXELS:
+            raise ValueError(f"{d.size} depth pixels (at most {MAX_IMAGE_PIXELS})")
+        i = self.intrinsics
+        if i.width_px * i.height_px > MAX_IMAGE_PIXELS:
+            raise ValueError(f"{i.width_px} x {i.height_px} pixels (at most {MAX_IMAGE_PIXELS})")
+        return self
 
 
 class GridInfo(Model):
@@ -150,16 +215,31 @@ class GridInfo(Model):
     rows: int = Field(ge=0)
     cols: int = Field(ge=0)
 
+    @model_validator(mode="after")
+    def _check_cells(self) -> GridInfo:
+        if self.rows * self.cols > MAX_GRID_CELLS:
+            raise ValueError(f"{self.rows} x {self.cols} cells (at most {MAX_GRID_CELLS})")
+        return self
+
 
 class GridSnapshot(Message):
     """A whole occupancy grid, ``map/grid``. ``cells`` is int8: -1 unknown, 0 free, 100
     occupied (row-major, shape (rows, cols))."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     kind: Literal["snapshot"] = "snapshot"
     header: Header
     info: GridInfo
     cells: NDArray
+
+    @model_validator(mode="after")
+    def _check_shape(self) -> GridSnapshot:
+        if self.cells.dtype != "int8" or self.cells.shape != (self.info.rows, self.info.cols):
+            raise ValueError(
+                f"cells {self.cells.shape} {self.cells.dtype} for a "
+                f"{self.info.rows} x {self.info.cols} int8 grid"
+            )
+        return self
 
 
 class GridTile(Model):
@@ -173,12 +253,22 @@ class GridTile(Model):
 class GridDelta(Message):
     """The tiles that changed since the message with ``base_seq``, ``map/grid``."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     kind: Literal["delta"] = "delta"
     header: Header
     info: GridInfo
     base_seq: int = Field(ge=0)
     tiles: tuple[GridTile, ...]
+
+    @model_validator(mode="after")
+    def _check_tiles(self) -> GridDelta:
+        for t in self.tiles:
+            c = t.cells
+            if c.dtype != "int8" or len(c.shape) != 2:
+                raise ValueError(f"tile cells {c.shape} {c.dtype}: want 2-D int8")
+            if t.row0 + c.shape[0] > self.info.rows or t.col0 + c.shape[1] > self.info.cols:
+                raise ValueError(f"tile at ({t.row0}, {t.col0}) {c.shape} outside the grid")
+        return self
 
 
 GridUpdate = Annotated[GridSnapshot | GridDelta, Field(discriminator="kind")]
@@ -198,7 +288,7 @@ class Frontier(Model):
 class FrontierList(Message):
     """Frontiers and map statistics, ``map/frontiers``."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     frontiers: tuple[Frontier, ...]
     known_free_m2: float = 0.0
@@ -242,7 +332,7 @@ class SceneGraph(Message):
     """Objects and rooms of S_k plus the related categories L_rel per mission category,
     ``scene/graph``."""
 
-    schema_version: Literal[3] = 3
+    schema_version: Literal[4] = 4
     header: Header
     objects: tuple[ObjectNode, ...]
     rooms: tuple[RoomNode, ...]
@@ -265,6 +355,16 @@ class MissionSpec(Message):
     formula: str
     atoms: dict[str, AtomSpec]
 
+    @model_validator(mode="after")
+    def _check_size(self) -> MissionSpec:
+        # Checked here rather than in the schema: a mission that fits keeps its v1 form.
+        texts = (self.name, self.description, self.formula, *self.atoms)
+        if any(len(t) > MAX_FORMULA_CHARS for t in texts):
+            raise ValueError(f"a mission text longer than {MAX_FORMULA_CHARS} characters")
+        if len(self.atoms) > MAX_MISSION_ATOMS:
+            raise ValueError(f"{len(self.atoms)} atoms (at most {MAX_MISSION_ATOMS})")
+        return self
+
 
 class DfaEdge(Model):
     """A transition guarded by a DNF over the DFA's atoms: each cube has one entry per
@@ -282,7 +382,7 @@ class DfaMsg(Message):
     default τ_visit filled in, 0 for atoms that only occur negated), so that consumers
     need not read the mission file."""
 
-    schema_version: Literal[3] = 3
+    schema_version: Literal[4] = 4
     header: Header
     mission_name: str
     #: The mission's formula text (placeholders filled), for consumers that judge it.
@@ -320,7 +420,7 @@ class AtomCredit(Model):
 class MissionState(Message):
     """The monitor's state q_k and verdict, ``mission/state``."""
 
-    schema_version: Literal[3] = 3
+    schema_version: Literal[4] = 4
     header: Header
     mission_name: str
     dfa_state: int
@@ -355,7 +455,7 @@ class Plan(Message):
     ``exploration_done``: no frontier is left that the robot can reach and learn from
     (the mission service then judges feasibility on what is mapped, paper §V)."""
 
-    schema_version: Literal[4] = 4
+    schema_version: Literal[5] = 5
     header: Header
     dfa_state: int
     waypoints: tuple[PlanWaypoint, ...]
@@ -369,7 +469,7 @@ class NavGoal(Message):
     (counter-clockwise positive; a look-around), then the path (float64 (N, 2) in metres,
     map frame) to the goal, then stay ``dwell_s`` there. ``stop`` halts the base."""
 
-    schema_version: Literal[2] = 2
+    schema_version: Literal[3] = 3
     header: Header
     goal_id: int
     goal: Pose2D
@@ -378,13 +478,24 @@ class NavGoal(Message):
     stop: bool = False
     turn_rad: float = Field(default=0.0, ge=-4 * math.pi, le=4 * math.pi)
 
+    @model_validator(mode="after")
+    def _check_path(self) -> NavGoal:
+        p = self.path_xy_m
+        if p.dtype not in ("float32", "float64") or len(p.shape) != 2 or p.shape[1] != 2:
+            raise ValueError(f"path_xy_m must be (N, 2) float, got {p.shape} {p.dtype}")
+        if p.shape[0] > MAX_PATH_POINTS:
+            raise ValueError(f"{p.shape[0]} path points (at most {MAX_PATH_POINTS})")
+        if not np.isfinite(p.to_array()).all():
+            raise ValueError("path_xy_m holds NaN or infinity")
+        return self
+
 
 class ClockTick(Message):
     """Lockstep tick t (ARCHITECTURE.md §4), ``sim/clock``. Doubles as the simulator's
     watermark: ``published`` holds, per topic, the sequence number of the last message the
     simulator published for this tick (-1: none yet)."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     tick: int = Field(ge=0)
     dt_s: float = Field(gt=0)
@@ -396,7 +507,7 @@ class Watermark(Message):
     """A service finished tick t, ``<service>/watermark``: ``published`` holds, per topic,
     the sequence number of the last message it has published up to this tick (-1: none)."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     service: str
     tick: int = Field(ge=0)
@@ -409,7 +520,7 @@ HealthStatus = Literal["starting", "ok", "degraded", "failed", "stopped"]
 class Health(Message):
     """A service's health and counters, ``<service>/health``."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     service: str
     status: HealthStatus
@@ -426,7 +537,7 @@ class EpisodeSummary(Message):
     ``trajectory_sha256`` digests the true pose (tick, x, y, yaw as little-endian
     int64 + 3 float64) of every tick: equal digests mean identical trajectories."""
 
-    schema_version: Literal[3] = 3
+    schema_version: Literal[4] = 4
     header: Header
     outcome: EpisodeOutcome
     sim_time_s: float
@@ -471,7 +582,7 @@ class KeyframeDetections(Message):
     boxes, for the camera frame ``frame_seq`` (stamped ``frame_stamp_s``) on ``sensors/camera``.
     For people and tools that show what the robot saw; no service consumes it."""
 
-    schema_version: Literal[1] = 1
+    schema_version: Literal[2] = 2
     header: Header
     frame_seq: int = Field(ge=0)
     frame_stamp_s: float

@@ -82,10 +82,14 @@ class ClockParams(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     mode: Literal["lockstep", "realtime"] = "lockstep"
-    dt_s: float = 0.1
-    realtime_rate: float = 1.0
-    max_sim_time_s: float = 600.0
-    watermark_timeout_s: float = 60.0
+    #: One tick [s] of sim time.
+    dt_s: float = Field(default=0.1, gt=0.0, le=1.0)
+    #: Sim seconds per wall second in real time (a service's timer period is
+    #: dt_s / rate; beyond 100 the timers would spin).
+    realtime_rate: float = Field(default=1.0, gt=0.0, le=100.0)
+    #: The episode ends as a timeout at this sim time [s].
+    max_sim_time_s: float = Field(default=600.0, gt=0.0, le=86_400.0)
+    watermark_timeout_s: float = Field(default=60.0, gt=0.0)
     #: Services the clock master waits for at every tick (lockstep).
     participants: tuple[str, ...] = ("mapping", "perception", "mission", "planner")
 
@@ -115,7 +119,10 @@ class Settings(BaseSettings):
     )
 
     robot_id: str = "robot1"
-    seed: int = 0
+    #: The episode every message is stamped with (``coexplore up`` draws one per run);
+    #: services drop messages of another episode. Empty: accept any.
+    episode_id: str = Field(default="", max_length=64)
+    seed: int = Field(default=0, ge=0)
     clock: ClockParams = ClockParams()
     bus: BusParams = BusParams()
     world: WorldParams = WorldParams()

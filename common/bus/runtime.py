@@ -19,6 +19,15 @@ duplicates by sequence number. The same service therefore gives the same traject
 one process (InMemoryBus) and across processes or machines (zenoh), at any speed.
 
 In real time every service runs ``on_tick`` on a wall-clock timer with whatever arrived.
+
+Nothing a sender chooses is trusted blindly. Messages of another episode
+(``Header.episode``) are dropped. Sequence numbers are kept per publisher
+(``Header.publisher``, one random id per process): a message far ahead of what its
+publisher is expected to send next (``SEQ_WINDOW_*``) is dropped and counted, so a
+forged sequence number can neither blind an input nor make a consumer skip real
+messages; a publisher that keeps sending far ahead (a real gap, e.g. after a long
+stall) is re-synchronised after ``SEQ_RESYNC`` such messages. The state kept per
+publisher, per watermark producer and per future tick is bounded.
 """
 
 from __future__ import annotations
@@ -27,6 +36,7 @@ import asyncio
 import contextlib
 import functools
 import logging
+import secrets
 import time
 from collections import Counter
 from collections.abc import Awaitable, Callable
@@ -51,12 +61,45 @@ def _is_large(key: str) -> bool:
     return key.endswith(_LARGE_SUFFIXES)
 
 
+#: How far [messages] beyond the expected sequence number a message may be: in lockstep
+#: a producer is at most a tick or two ahead of what its watermarks announce; in real
+#: time messages are lost only while a consumer or the link stalls.
+SEQ_WINDOW_LOCKSTEP = 64
+SEQ_WINDOW_REALTIME = 1000
+#: Consecutive far-ahead messages from one publisher after which its count is adopted.
+SEQ_RESYNC = 20
+#: Publishers remembered per input (the oldest idle one is forgotten beyond this).
+MAX_PUBLISHERS = 8
+#: Ticks [count] ahead of the last handled one for which clock ticks and watermarks
+#: are kept.
+TICK_WINDOW = 64
+
+
+@dataclass
+class _Stream:
+    """One publisher's messages on one input: seq -> (arrival number, message)."""
+
+    received: dict[int, tuple[int, Message]] = field(default_factory=dict)
+    max_seq: int = -1
+    consumed_seq: int = -1
+    far_ahead: int = 0
+
+
 @dataclass
 class _InputState:
     spec: Input
-    received: dict[int, Message] = field(default_factory=dict)
-    max_seq: int = -1
-    consumed_seq: int = -1
+    streams: dict[str, _Stream] = field(default_factory=dict)
+    #: Highest sequence number announced on this key per publisher (watermarks).
+    announced: dict[str, int] = field(default_factory=dict)
+
+    def stream(self, publisher: str) -> _Stream:
+        s = self.streams.get(publisher)
+        if s is None:
+            if len(self.streams) >= MAX_PUBLISHERS:
+                idle = [p for p, st in self.streams.items() if not st.received]
+                del self.streams[idle[0] if idle else next(iter(self.streams))]
+            s = self.streams[publisher] = _Stream()
+        return s
 
 
 @dataclass
@@ -89,10 +132,18 @@ class ServiceRuntime:
         self.participants = tuple(p for p in settings.clock.participants if p != service.name)
         self.resend_after_s = resend_after_s
         self.counters: Counter[str] = Counter()
+        self.episode = settings.episode_id
+        #: This process's publisher id (``Header.publisher``).
+        self.publisher = secrets.token_hex(6)
         self._inputs = {spec.key: _InputState(spec) for spec in service.inputs}
+        self._arrivals = 0
         self._next_seq: dict[str, int] = {}
         self._published: dict[str, int] = {}
-        self._watermarks: dict[str, dict[int, dict[str, int]]] = {}
+        #: producer -> tick -> (publisher, last seq per topic), for producers we gate on.
+        self._watermarks: dict[str, dict[int, tuple[str, dict[str, int]]]] = {}
+        self._watched = {CLOCK_MASTER, *settings.clock.participants} | {
+            spec.producer for spec in service.inputs
+        }
         self._ticks: dict[int, ClockTick] = {}
         self._changed = asyncio.Event()
         self._last_outbox: list[tuple[str, bytes]] = []
@@ -163,55 +214,144 @@ class ServiceRuntime:
             )
             return None
 
+    def _foreign(self, header: Header) -> bool:
+        """A message of another episode (counted); an episode id of "" accepts any."""
+        if self.episode and header.episode != self.episode:
+            self.counters["other_episode"] += 1
+            return True
+        return False
+
+    def _lockstep_gated(self, producer: str) -> bool:
+        return self.settings.clock.mode == "lockstep" and self._gated(producer)
+
+    def _accept(self, state: _InputState, header: Header, msg: Message) -> None:
+        """File one decoded input message under its publisher (or count why not)."""
+        stream = state.stream(header.publisher)
+        if header.seq <= stream.consumed_seq or header.seq in stream.received:
+            self.counters["duplicates"] += 1
+            return
+        if self._lockstep_gated(state.spec.producer):
+            ref = max(stream.consumed_seq, state.announced.get(header.publisher, -1))
+            window = SEQ_WINDOW_LOCKSTEP
+        else:
+            # A publisher's first message sets its count (a late joiner sees any seq).
+            ref = stream.max_seq if stream.max_seq >= 0 else header.seq
+            window = SEQ_WINDOW_REALTIME
+        if header.seq > ref + window:
+            stream.far_ahead += 1
+            if stream.far_ahead < SEQ_RESYNC or self._lockstep_gated(state.spec.producer):
+                self.counters["seq_ahead"] += 1
+                return
+            # The publisher really jumped (a long stall, lost messages): follow it.
+            self.counters["seq_resync"] += 1
+            stream.consumed_seq = max(stream.consumed_seq, header.seq - 1)
+        stream.far_ahead = 0
+        self._arrivals += 1
+        stream.received[header.seq] = (self._arrivals, msg)
+        stream.max_seq = max(stream.max_seq, header.seq)
+        keep = state.spec.keep_last
+        if keep is not None and len(stream.received) > keep:
+            # Superseded by newer ones: what a keep-last input is for, not a loss.
+            for seq in sorted(stream.received)[: len(stream.received) - keep]:
+                del stream.received[seq]
+        self._changed.set()
+
     async def _pump_input(self, sub: Subscription, state: _InputState) -> None:
         async for sample in sub:
-            msg = self._decode(sample, state.spec.types)
-            if msg is None:
-                continue
-            header = getattr(msg, "header", None)
-            if not isinstance(header, Header):
-                self.counters["malformed"] += 1
-                continue
-            if header.seq <= state.consumed_seq or header.seq in state.received:
-                self.counters["duplicates"] += 1
-                continue
-            state.received[header.seq] = msg
-            state.max_seq = max(state.max_seq, header.seq)
-            keep = state.spec.keep_last
-            if keep is not None and len(state.received) > keep:
-                # Superseded by newer ones: what a keep-last input is for, not a loss.
-                for seq in sorted(state.received)[: len(state.received) - keep]:
-                    del state.received[seq]
-            self._changed.set()
+            try:
+                msg = self._decode(sample, state.spec.types)
+                if msg is None:
+                    continue
+                header = getattr(msg, "header", None)
+                if not isinstance(header, Header):
+                    self.counters["malformed"] += 1
+                    continue
+                if not self._foreign(header):
+                    self._accept(state, header, msg)
+            except Exception:
+                # Whatever one message does, the input keeps flowing.
+                self.counters["input_errors"] += 1
+                log.exception("%s: failed on a message on %s", self.service.name, sample.key)
+
+    def _note_watermark(
+        self, producer: str, tick: int, publisher: str, published: dict[str, int]
+    ) -> bool:
+        """Keep a producer's watermark if it is one we gate on and near our tick."""
+        if producer not in self._watched:
+            self.counters["ignored_watermarks"] += 1
+            return False
+        lockstep = self.settings.clock.mode == "lockstep"
+        if lockstep and tick > self._handled_tick + TICK_WINDOW:
+            self.counters["seq_ahead"] += 1
+            return False
+        per_tick = self._watermarks.setdefault(producer, {})
+        per_tick[tick] = (publisher, dict(published))
+        # Handled ticks are forgotten; ahead, the window above bounds what is kept (a
+        # replay may announce every tick at once).
+        for old in [t for t in per_tick if t < min(tick, self._handled_tick) - 4]:
+            del per_tick[old]
+        for key, seq in published.items():
+            state = self._inputs.get(key)
+            if state is not None and state.spec.producer == producer:
+                if publisher not in state.announced and len(state.announced) >= MAX_PUBLISHERS:
+                    state.announced.pop(next(iter(state.announced)))
+                state.announced[publisher] = max(state.announced.get(publisher, -1), seq)
+        return True
 
     async def _pump_watermarks(self, sub: Subscription) -> None:
         async for sample in sub:
-            msg = self._decode(sample, Watermark)
-            if not isinstance(msg, Watermark) or msg.service == self.service.name:
-                continue
-            per_tick = self._watermarks.setdefault(msg.service, {})
-            per_tick[msg.tick] = dict(msg.published)
-            for old in [t for t in per_tick if t < msg.tick - 4]:
-                del per_tick[old]
-            self._changed.set()
+            try:
+                msg = self._decode(sample, Watermark)
+                if not isinstance(msg, Watermark) or msg.service == self.service.name:
+                    continue
+                if self._foreign(msg.header):
+                    continue
+                if self._note_watermark(msg.service, msg.tick, msg.header.publisher, msg.published):
+                    self._changed.set()
+            except Exception:
+                self.counters["input_errors"] += 1
+                log.exception("%s: failed on a watermark", self.service.name)
 
     async def _pump_clock(self, sub: Subscription) -> None:
         async for sample in sub:
-            msg = self._decode(sample, ClockTick)
-            if not isinstance(msg, ClockTick):
-                continue
-            if msg.tick <= self._handled_tick:
-                # The master re-sent a tick we already handled: our outputs were lost.
-                self.counters["resend_requests"] += 1
-                await self._resend()
-                continue
-            self._ticks[msg.tick] = msg
-            self._watermarks.setdefault(CLOCK_MASTER, {})[msg.tick] = dict(msg.published)
-            self._changed.set()
+            try:
+                msg = self._decode(sample, ClockTick)
+                if not isinstance(msg, ClockTick) or self._foreign(msg.header):
+                    continue
+                if msg.tick <= self._handled_tick:
+                    # The master re-sent a tick we already handled: our outputs were lost.
+                    self.counters["resend_requests"] += 1
+                    await self._resend()
+                    continue
+                if not self._note_watermark(
+                    CLOCK_MASTER, msg.tick, msg.header.publisher, msg.published
+                ):
+                    continue
+                self._ticks[msg.tick] = msg
+                self._changed.set()
+            except Exception:
+                self.counters["input_errors"] += 1
+                log.exception("%s: failed on a clock tick", self.service.name)
 
     # --------------------------------------------------------------- gating
-    def _announced(self, producer: str, tick: int) -> dict[str, int] | None:
+    def _announced(self, producer: str, tick: int) -> tuple[str, dict[str, int]] | None:
         return self._watermarks.get(producer, {}).get(tick)
+
+    @staticmethod
+    def _holds(stream: _Stream | None, upto: int, keep_last: bool) -> bool:
+        """Whether ``stream`` holds what a watermark announcing ``upto`` requires: every
+        message up to it (a keep-last input: it or a newer one). Sequence numbers past
+        ``upto`` do not count, so a forged future message makes nothing ready early."""
+        if stream is None:
+            return upto < 0
+        if upto <= stream.consumed_seq:
+            return True
+        if keep_last:
+            return any(seq >= upto for seq in stream.received)
+        missing = upto - stream.consumed_seq
+        if len(stream.received) < missing:
+            return False
+        return all(seq in stream.received for seq in range(stream.consumed_seq + 1, upto + 1))
 
     def _gated(self, producer: str) -> bool:
         """Inputs of services outside the lockstep set are taken as they come."""
@@ -225,7 +365,12 @@ class ServiceRuntime:
             announced = self._announced(state.spec.producer, wanted_tick)
             if announced is None:
                 return False
-            if state.max_seq < announced.get(state.spec.key, -1):
+            publisher, published = announced
+            if not self._holds(
+                state.streams.get(publisher),
+                published.get(state.spec.key, -1),
+                state.spec.keep_last is not None,
+            ):
                 return False
         return True
 
@@ -270,16 +415,33 @@ class ServiceRuntime:
         inbox: dict[str, list[Message]] = {}
         for key, state in self._inputs.items():
             wanted_tick = tick - state.spec.lag
-            if self.settings.clock.mode != "lockstep" or not self._gated(state.spec.producer):
-                upto = state.max_seq
-            elif wanted_tick < 0:
-                upto = state.consumed_seq
-            else:
-                announced = self._announced(state.spec.producer, wanted_tick) or {}
-                upto = announced.get(key, -1)
-            seqs = sorted(s for s in state.received if state.consumed_seq < s <= upto)
-            inbox[key] = [state.received.pop(s) for s in seqs]
-            state.consumed_seq = max(state.consumed_seq, upto)
+            if not self._lockstep_gated(state.spec.producer):
+                # Everything that arrived, from every publisher, in arrival order.
+                taken: list[tuple[int, Message]] = []
+                for each in state.streams.values():
+                    taken.extend(each.received.values())
+                    each.consumed_seq = max(each.consumed_seq, each.max_seq)
+                    each.received.clear()
+                taken.sort(key=lambda item: item[0])
+                keep = state.spec.keep_last
+                inbox[key] = [m for _, m in (taken[-keep:] if keep is not None else taken)]
+                continue
+            announced = self._announced(state.spec.producer, wanted_tick)
+            if wanted_tick < 0 or announced is None:
+                inbox[key] = []
+                continue
+            publisher, published = announced
+            stream = state.streams.get(publisher)
+            upto = published.get(key, -1)
+            if stream is None:
+                inbox[key] = []
+                continue
+            seqs = sorted(s for s in stream.received if stream.consumed_seq < s <= upto)
+            inbox[key] = [stream.received.pop(s)[1] for s in seqs]
+            stream.consumed_seq = max(stream.consumed_seq, upto)
+            # What lies at or below the consumed count is stale (superseded keep-last).
+            for s in [s for s in stream.received if s <= stream.consumed_seq]:
+                del stream.received[s]
         return inbox
 
     # -------------------------------------------------------------- outputs
@@ -314,7 +476,14 @@ class ServiceRuntime:
     def _header(self, key: str, stamp_s: float, tick: int) -> Header:
         seq = self._next_seq.get(key, 0)
         self._next_seq[key] = seq + 1
-        return Header(robot_id=self.robot, stamp_s=stamp_s, seq=seq, tick=tick)
+        return Header(
+            robot_id=self.robot,
+            stamp_s=stamp_s,
+            seq=seq,
+            tick=tick,
+            episode=self.episode,
+            publisher=self.publisher,
+        )
 
     async def _publish_watermark(self, tick: int, stamp_s: float) -> None:
         key = keys.watermark(self.robot, self.service.name)
@@ -353,6 +522,8 @@ class ServiceRuntime:
             inbox=self._take_inbox(tick) if due else {},
             counters=self.counters,
             _next_seq=self._next_seq,
+            episode=self.episode,
+            publisher=self.publisher,
         )
         if due:
             try:

@@ -53,12 +53,22 @@ class TickContext:
     _next_seq: dict[str, int]
     outbox: list[tuple[str, Message]] = field(default_factory=list)
     final: bool = False
+    #: Stamped into every header: the episode and the publishing session.
+    episode: str = ""
+    publisher: str = ""
 
     def header(self, key: str) -> Header:
         """A header for the next message on ``key`` (allocates its sequence number)."""
         seq = self._next_seq.get(key, 0)
         self._next_seq[key] = seq + 1
-        return Header(robot_id=self.robot_id, stamp_s=self.stamp_s, seq=seq, tick=self.tick)
+        return Header(
+            robot_id=self.robot_id,
+            stamp_s=self.stamp_s,
+            seq=seq,
+            tick=self.tick,
+            episode=self.episode,
+            publisher=self.publisher,
+        )
 
     def publish(self, key: str, message: Message) -> None:
         self.outbox.append((key, message))

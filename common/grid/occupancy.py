@@ -37,6 +37,11 @@ BoolArray = npt.NDArray[np.bool_]
 FloatArray = npt.NDArray[np.float64]
 
 
+class GridTooLarge(ValueError):
+    """A scan or an extent that would grow the grid beyond ``GridParams.max_cells``; the
+    grid is left unchanged."""
+
+
 def classify(log_odds: npt.NDArray[np.float32], params: GridParams) -> Int8Array:
     """Wire classes (-1 unknown, 0 free, 100 occupied) of log-odds values."""
     out = np.full(log_odds.shape, UNKNOWN, dtype=np.int8)
@@ -201,6 +206,11 @@ class OccupancyGrid:
         shift_r, shift_c = add_down * tile, add_left * tile
         nrows = rows + (add_down + add_up) * tile
         ncols = cols + (add_left + add_right) * tile
+        if nrows * ncols > self.params.max_cells:
+            raise GridTooLarge(
+                f"covering x [{x_min_m:.1f}, {x_max_m:.1f}] y [{y_min_m:.1f}, {y_max_m:.1f}] m "
+                f"needs {nrows} x {ncols} cells (at most {self.params.max_cells})"
+            )
         log_odds = np.zeros((nrows, ncols), dtype=np.float32)
         cells = np.full((nrows, ncols), UNKNOWN, dtype=np.int8)
         versions = np.zeros((nrows // tile, ncols // tile), dtype=np.int64)

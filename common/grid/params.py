@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 
 class GridParams(BaseModel):
@@ -32,6 +32,10 @@ class GridParams(BaseModel):
     range_min_m: float = 0.05
     #: When the grid grows, it grows by at least this much [m] beyond what is needed.
     grow_margin_m: float = 2.0
+    #: The grid never holds more cells than this (16 M: 200 m x 200 m at 0.05 m, 64 MB of
+    #: log-odds); a scan that would grow it further is refused
+    #: (:class:`common.grid.occupancy.GridTooLarge`).
+    max_cells: int = Field(default=16_000_000, ge=1)
     #: Robot radius [m] for obstacle inflation (navigable space, paper §IV-A).
     robot_radius_m: float = 0.18
     #: Frontier clusters with fewer free cells are dropped (noise).

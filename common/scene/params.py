@@ -172,6 +172,9 @@ class VlmParams(BaseModel):
     #: ... and lets one trial call through after this long [s].
     breaker_reset_s: float = Field(default=10.0, gt=0)
     max_tokens: int = Field(default=1024, ge=16)
+    #: Largest HTTP answer body read [bytes]; a larger one is refused unread (an answer
+    #: of ``max_tokens`` tokens is a few kB).
+    max_answer_bytes: int = Field(default=4 * 1024 * 1024, ge=1024)
     #: Most objects asked for per frame.
     max_objects: int = Field(default=30, ge=1)
     #: Most related categories asked for per mission category.

@@ -33,7 +33,7 @@ from common import keys
 from common.bus.service import Input, RequestHandler, TickContext
 from common.codec import DecodeError, decode, encode
 from common.grid.geometric_map import GeometricMap
-from common.grid.occupancy import OccupancyGrid
+from common.grid.occupancy import GridTooLarge, OccupancyGrid
 from common.msgs import (
     Frontier,
     FrontierList,
@@ -186,9 +186,17 @@ class MappingService:
         for scan in ctx.inbox.get(keys.scan(self.robot), []):
             if not isinstance(scan, LaserScan):
                 continue
+            index = self.grid.scans_integrated
+            try:
+                self.grid.integrate(scan)
+            except GridTooLarge as exc:
+                # Refused before anything changed, and not journalled: a restart must not
+                # repeat it.
+                ctx.counters["scans_refused"] += 1
+                log.warning("refused a scan: %s", exc)
+                continue
             if self.store is not None:
-                self.store.append(self.grid.scans_integrated, scan)
-            self.grid.integrate(scan)
+                self.store.append(index, scan)
             self._robot_xy = (scan.pose.x_m, scan.pose.y_m)
             ctx.counters["scans_integrated"] += 1
         self._publish_grid(ctx)

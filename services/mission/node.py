@@ -179,7 +179,9 @@ class MissionService:
         try:
             monitor = self._new_monitor(spec)
         except (LtlfSyntaxError, ValueError) as exc:
+            log.warning("mission/set %r rejected: %s", spec.name, exc)
             return Ack(ok=False, detail=f"mission {spec.name!r} rejected: {exc}")
+        log.info("mission set: %r -> %r (%s)", self.spec.name, spec.name, spec.formula)
         self.spec, self.monitor = spec, monitor
         self._publish_dfa = True
         self._persist()

@@ -9,6 +9,9 @@ had or read is dropped and counted, and perception carries on with what it knows
 - **retries**: connection errors, timeouts, 408, 429 and 5xx are retried ``retries``
   times with exponential backoff ``backoff_base_s * 2**i``; other 4xx are not (the
   request itself is wrong), nor are malformed answers (temperature 0 repeats them);
+- **bounded answers**: a body beyond ``max_answer_bytes`` is refused while it is read
+  (never held whole), and an answer that cannot be decoded (bad gzip, JSON nested too
+  deep) is malformed like any other;
 - **concurrency**: at most ``concurrency`` requests in flight;
 - **circuit breaker**: after ``breaker_failures`` consecutive failed questions the
   breaker opens and questions fail at once for ``breaker_reset_s``; then one trial
@@ -20,6 +23,7 @@ had or read is dropped and counted, and perception carries on with what it knows
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 import time
 from collections import Counter
@@ -146,13 +150,14 @@ class VlmClient:
         try:
             content = await self._ask(keyframe_request(self.params, image, media_type))
             reading = read_keyframe_answer(content, self.params, width_px, height_px)
-        except MalformedAnswer as exc:
-            self._malformed(str(exc))
+        except (MalformedAnswer, RecursionError) as exc:
+            self._malformed(str(exc) or type(exc).__name__)
             self.counters["frames_dropped"] += 1
             return None
         except VlmUnavailable:
             self.counters["frames_dropped"] += 1
             return None
+        self.breaker.success()
         if reading.repairs:
             self.counters["repaired"] += 1
             log.info("repaired a keyframe answer: %s", ", ".join(reading.repairs))
@@ -170,13 +175,14 @@ class VlmClient:
         try:
             content = await self._ask(related_request(self.params, category))
             related, repairs = read_related_answer(content, self.params.max_related)
-        except MalformedAnswer as exc:
-            self._malformed(str(exc))
+        except (MalformedAnswer, RecursionError) as exc:
+            self._malformed(str(exc) or type(exc).__name__)
             self.counters["related_failed"] += 1
             return None
         except VlmUnavailable:
             self.counters["related_failed"] += 1
             return None
+        self.breaker.success()
         if repairs:
             self.counters["repaired"] += 1
         self._related[category] = related
@@ -247,7 +253,8 @@ class VlmClient:
             raise
         content = message_content(response)
         self.last_content = content
-        self.breaker.success()
+        # The breaker hears of success only once the caller could read the answer: a
+        # server that answers promptly with nonsense is failing too.
         return content
 
     async def _post_with_retries(self, body: dict[str, Any]) -> Any:
@@ -257,7 +264,7 @@ class VlmClient:
                 self.counters["retries"] += 1
                 await self._sleep(self.params.backoff_base_s * 2 ** (attempt - 1))
             try:
-                response = await self._http.post("/chat/completions", json=body)
+                status, text = await self._post_bounded(body)
             except httpx.TimeoutException as exc:
                 self.counters["timeouts"] += 1
                 reason = f"timeout ({type(exc).__name__})"
@@ -266,15 +273,32 @@ class VlmClient:
                 self.counters["connection_errors"] += 1
                 reason = f"connection error: {exc}"
                 continue
-            if response.status_code in _RETRY_STATUS:
-                self.counters[f"http_{response.status_code}"] += 1
-                reason = f"HTTP {response.status_code}: {response.text[:200]}"
+            if status in _RETRY_STATUS:
+                self.counters[f"http_{status}"] += 1
+                reason = f"HTTP {status}: {text[:200]}"
                 continue
-            if response.status_code >= 400:
-                self.counters[f"http_{response.status_code}"] += 1
-                raise VlmUnavailable(f"HTTP {response.status_code}: {response.text[:200]}")
+            if status >= 400:
+                self.counters[f"http_{status}"] += 1
+                raise VlmUnavailable(f"HTTP {status}: {text[:200]}")
             try:
-                return response.json()
-            except ValueError as exc:
-                raise MalformedAnswer(f"response body is not JSON: {response.text[:80]!r}") from exc
+                return json.loads(text)
+            except (ValueError, RecursionError) as exc:
+                raise MalformedAnswer(f"response body is not JSON: {text[:80]!r}") from exc
         raise VlmUnavailable(f"{reason} after {self.params.retries + 1} attempts")
+
+    async def _post_bounded(self, body: dict[str, Any]) -> tuple[int, str]:
+        """POST ``body``; the status and the decoded body text, read up to
+        ``max_answer_bytes`` (beyond: :class:`MalformedAnswer`, the rest unread)."""
+        limit = self.params.max_answer_bytes
+        async with self._http.stream("POST", "/chat/completions", json=body) as response:
+            chunks: list[bytes] = []
+            size = 0
+            try:
+                async for chunk in response.aiter_bytes():
+                    size += len(chunk)
+                    if size > limit:
+                        raise MalformedAnswer(f"answer larger than {limit} bytes")
+                    chunks.append(chunk)
+            except httpx.DecodingError as exc:
+                raise MalformedAnswer(f"undecodable answer body: {exc}") from exc
+            return response.status_code, b"".join(chunks).decode("utf-8", errors="replace")

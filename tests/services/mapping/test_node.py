@@ -220,3 +220,27 @@ async def test_frontiers_follow_the_map_at_the_frontier_period() -> None:
                 assert service.grid.cells[row, col] == 0
     assert recomputed[0] == 0
     assert all(b - a >= 5 for a, b in itertools.pairwise(recomputed))
+
+
+async def test_a_scan_that_would_grow_the_grid_too_far_is_refused_and_not_journalled(
+    tmp_path: Path,
+) -> None:
+    house = synthetic_house(200, 200, seed=5)
+    poses = trajectory(house, 3)
+    service = MappingService(settings(tmp_path))
+    driver = Driver(service)
+    await driver.tick(0, [scan_at(house, 0, *poses[0])])
+    before = service.grid.info
+    # Finite and within the wire bounds, but 5 km away: 10^10 cells if it were mapped.
+    far = scan_at(house, 1, *poses[1]).model_copy(
+        update={"pose": Pose2D(x_m=5000.0, y_m=-5000.0, yaw_rad=0.0)}
+    )
+    await driver.tick(1, [far, scan_at(house, 2, *poses[2])])
+    assert driver.counters["scans_refused"] == 1
+    assert service.grid.scans_integrated == 2
+    assert service.grid.info.rows * service.grid.info.cols <= service.params.max_cells
+    assert service.grid.info == before  # the near scans fit the first growth
+    # A restart replays the journal without meeting the refused scan again.
+    restarted = MappingService(settings(tmp_path))
+    assert restarted.grid.scans_integrated == 2
+    assert np.array_equal(restarted.grid.log_odds, service.grid.log_odds)

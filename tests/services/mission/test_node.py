@@ -6,6 +6,8 @@ import argparse
 from collections import Counter
 from pathlib import Path
 
+import pytest
+
 from common import keys
 from common.bus.service import TickContext
 from common.codec import decode, encode
@@ -315,3 +317,20 @@ async def test_oversized_mission_is_rejected_not_compiled() -> None:
     assert not reply.ok
     assert "formula too large" in reply.detail
     assert svc.spec.name == AVOID.name
+
+
+async def test_a_mission_set_too_large_to_compile_is_refused_and_logged(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    svc = MissionService(settings(), AVOID)
+    handler = svc.queryables()[keys.mission_set(ROBOT)]
+    atoms = {f"a{i}": AtomSpec(object="sofa") for i in range(16)}
+    # Visit 16 places in any order: 2^16 DFA states, beyond the compile bounds.
+    huge = MissionSpec(name="huge", formula=" & ".join(f"F a{i}" for i in range(16)), atoms=atoms)
+    reply = decode(await handler(encode(SetMissionRequest(spec=huge))), Ack)
+    assert not reply.ok and "rejected" in reply.detail
+    assert svc.spec.name == "avoid"
+    caplog.set_level("INFO", logger="coexplore.mission")
+    new = load_mission(MISSIONS / "find_fridge.yaml")
+    assert decode(await handler(encode(SetMissionRequest(spec=new))), Ack).ok
+    assert any("'avoid' -> 'find fridge'" in r.getMessage() for r in caplog.records)

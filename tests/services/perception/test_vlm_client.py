@@ -306,3 +306,52 @@ async def test_related_failure_is_not_cached() -> None:
     ok = True
     assert await client.related_categories("fridge") == ("kitchen",)
     assert client.counters["related_failed"] == 1
+
+
+async def test_an_oversized_answer_is_refused_unread() -> None:
+    sent = 0
+
+    async def body() -> Any:
+        nonlocal sent
+        chunk = b"x" * 65536
+        for _ in range(1000):  # 64 MB if it were read whole
+            sent += len(chunk)
+            yield chunk
+
+    client = _client(lambda request: httpx.Response(200, content=body()))
+    assert await client.analyze_frame(b"png", 320, 240) is None
+    assert client.counters["malformed"] == 1
+    assert sent <= client.params.max_answer_bytes + 2 * 65536
+
+
+@pytest.mark.parametrize(
+    "response",
+    [
+        lambda: httpx.Response(200, content=b"[" * 100_000 + b"]" * 100_000),  # too deep
+        lambda: httpx.Response(200, json=_completion("[" * 100_000 + "]" * 100_000)),
+        lambda: httpx.Response(
+            200, headers={"Content-Encoding": "gzip"}, stream=httpx.ByteStream(b"not gzip")
+        ),
+    ],
+)
+async def test_undecodable_answers_are_malformed_not_raised(
+    response: Callable[[], httpx.Response],
+) -> None:
+    client = _client(lambda request: response())
+    assert await client.analyze_frame(b"png", 320, 240) is None
+    assert client.counters["malformed"] == 1
+
+
+async def test_prompt_nonsense_opens_the_breaker() -> None:
+    calls = 0
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        nonlocal calls
+        calls += 1
+        return httpx.Response(200, json=_completion('{"rooms": [[[['))
+
+    client = _client(handler, retries=0, breaker_failures=3)
+    for _ in range(5):
+        assert await client.analyze_frame(b"png", 320, 240) is None
+    assert client.breaker.state == "open" and calls == 3
+    assert client.counters["breaker_rejected"] == 2

@@ -6,9 +6,10 @@ from __future__ import annotations
 import asyncio
 from pathlib import Path
 
-from common import keys
+from common import codec, keys
 from common.bus.memory import InMemoryNetwork
 from common.bus.runtime import ServiceRuntime
+from common.msgs import Message
 from common.settings import ClockParams, Settings
 from common.world.fixtures import two_room_house
 from services.mapping.node import MappingService
@@ -61,4 +62,14 @@ async def test_replay_reproduces_the_map(tmp_path: Path) -> None:
     await asyncio.wait_for(consumer, 30)
     collector2.cancel()
     assert count > 0
-    assert replayed == original and len(original) == 21
+    assert _without_publisher(replayed) == _without_publisher(original) and len(original) == 21
+
+
+def _without_publisher(payloads: list[bytes]) -> list[Message]:
+    """The messages with the publishing session's random id blanked."""
+    out = []
+    for payload in payloads:
+        msg = codec.decode_any(payload)
+        header = msg.header.model_copy(update={"publisher": ""})  # type: ignore[attr-defined]
+        out.append(msg.model_copy(update={"header": header}))
+    return out

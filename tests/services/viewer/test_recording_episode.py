@@ -115,7 +115,9 @@ def test_raw_channels_replay_to_the_same_grid(recording: tuple[Path, Any]) -> No
 
     def grids(payloads: list[bytes]) -> list[Any]:
         return [
-            codec.decode(p, (GridSnapshot, GridDelta)).model_dump(exclude={"header": {"stamp_s"}})
+            codec.decode(p, (GridSnapshot, GridDelta)).model_dump(
+                exclude={"header": {"stamp_s", "publisher"}}
+            )
             for p in payloads
         ]
 
