@@ -111,9 +111,9 @@ class Header(Model):
     stamp_s: float
     seq: int = Field(ge=0)
     tick: int = -1
-    #: The episode this message belongs to (``Settings.episode_id``; empty: any).
-    #: Receivers drop messages of another episode, so an orphaned process of an earlier
-    #: run cannot feed this one.
+    #: The episode this message belongs to (``Settings.episode_id``; empty: unknown).
+    #: Receivers drop messages of another (non-empty) episode, so an orphaned process of
+    #: an earlier run cannot feed this one.
     episode: str = ""
     #: The publishing session (a random id per process): sequence numbers are checked
     #: per publisher, so a restarted producer or a stranger starts its own count.

@@ -12,6 +12,7 @@ x-service: &service
   stop_grace_period: 10s
   environment: &environment
     COEXPLORE_ROBOT_ID: ${COEXPLORE_ROBOT_ID:-robot1}
+    COEXPLORE_EPISODE_ID: ${COEXPLORE_EPISODE_ID:-}
     COEXPLORE_SEED: ${COEXPLORE_SEED:-0}
     COEXPLORE_STRATEGY: ${COEXPLORE_STRATEGY:-frontier_then_target}
     COEXPLORE_CLOCK__MODE: ${COEXPLORE_CLOCK_MODE:-lockstep}

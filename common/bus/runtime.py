@@ -215,8 +215,9 @@ class ServiceRuntime:
             return None
 
     def _foreign(self, header: Header) -> bool:
-        """A message of another episode (counted); an episode id of "" accepts any."""
-        if self.episode and header.episode != self.episode:
+        """A message of another episode (counted). An empty id on either side matches
+        any: a service started by hand, or joining with ``--connect``, without one."""
+        if self.episode and header.episode and header.episode != self.episode:
             self.counters["other_episode"] += 1
             return True
         return False

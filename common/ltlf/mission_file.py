@@ -216,8 +216,12 @@ def load_mission(path: str | Path, placeholders: Mapping[str, str] | None = None
 
 
 def declared_placeholders(path: str | Path) -> tuple[str, ...]:
-    """The placeholders a mission file declares (empty for a concrete mission)."""
-    data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    """The placeholders a mission file declares (empty for a concrete mission, and for a
+    file that cannot be read or parsed: :func:`load_mission` says what is wrong)."""
+    try:
+        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return ()
     if isinstance(data, dict) and isinstance(data.get("placeholders"), list):
         return tuple(str(p) for p in data["placeholders"])
     return ()

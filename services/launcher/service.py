@@ -8,15 +8,23 @@ A service package's ``node`` module provides ``add_arguments(parser)`` and eithe
 or the zenoh router); a module with both decides per run with ``serves(args) -> bool``
 (sim_bridge serves only when replaying a recording). SIGINT and SIGTERM stop the service
 cleanly: the runtime finishes, every zenoh entity and the session are closed, the process
-exits.
+exits; a runtime that cannot finish within ``STOP_GRACE_S`` (the clock master waiting
+for the final watermarks of services that are gone) is cancelled, which closes it too.
+
+A service started by ``coexplore up`` (``COEXPLORE_PARENT_PID`` set) also stops when the
+launcher is gone, however it died (SIGKILL included, where PR_SET_PDEATHSIG does not
+reach: another OS, a reparented process): it checks its parent every
+``PARENT_CHECK_S``.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import importlib
 import logging
+import os
 import signal
 import sys
 from collections.abc import Callable
@@ -27,6 +35,11 @@ from common.bus.zenoh_bus import open_bus
 from common.settings import Settings
 
 log = logging.getLogger("coexplore.service")
+
+#: After a stop request, the runtime gets this long [s] to finish by itself.
+STOP_GRACE_S = 3.0
+#: How often [s] a service started by the launcher checks that the launcher lives.
+PARENT_CHECK_S = 0.5
 
 SERVICE_NAMES = (
     "router",
@@ -61,10 +74,48 @@ def _install_signal_handlers(stop: asyncio.Event, on_stop: list[Callable[[], Non
         loop.add_signal_handler(sig, handle)
 
 
+def _expected_parent() -> int | None:
+    text = os.environ.get("COEXPLORE_PARENT_PID", "")
+    return int(text) if text.isdigit() else None
+
+
+async def _watch_parent(
+    parent: int, stop: asyncio.Event, on_stop: list[Callable[[], None]]
+) -> None:
+    """Set ``stop`` once ``parent`` is no longer this process's parent."""
+    while not stop.is_set():
+        if os.getppid() != parent:
+            log.warning("the launcher (pid %d) is gone: stopping", parent)
+            stop.set()
+            for callback in on_stop:
+                callback()
+            return
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(stop.wait(), PARENT_CHECK_S)
+
+
 async def run_module(module: ModuleType, settings: Settings, args: argparse.Namespace) -> int:
     stop = asyncio.Event()
     on_stop: list[Callable[[], None]] = []
     _install_signal_handlers(stop, on_stop)
+    parent = _expected_parent()
+    watcher = (
+        asyncio.create_task(_watch_parent(parent, stop, on_stop)) if parent is not None else None
+    )
+    try:
+        return await _run_until_stopped(module, settings, args, stop, on_stop)
+    finally:
+        if watcher is not None:
+            watcher.cancel()
+
+
+async def _run_until_stopped(
+    module: ModuleType,
+    settings: Settings,
+    args: argparse.Namespace,
+    stop: asyncio.Event,
+    on_stop: list[Callable[[], None]],
+) -> int:
     serves = getattr(module, "serves", None)
     if hasattr(module, "serve") and (serves is None or serves(args)):
         code: int = await module.serve(settings, args, stop)
@@ -74,7 +125,22 @@ async def run_module(module: ModuleType, settings: Settings, args: argparse.Name
     try:
         runtime = ServiceRuntime(service, bus, settings)
         on_stop.append(runtime.stop)
-        result = await runtime.run()
+        task = asyncio.create_task(runtime.run())
+        stopper = asyncio.create_task(stop.wait())
+        await asyncio.wait({task, stopper}, return_when=asyncio.FIRST_COMPLETED)
+        stopper.cancel()
+        if not task.done():
+            try:
+                await asyncio.wait_for(asyncio.shield(task), STOP_GRACE_S)
+            except TimeoutError:
+                log.warning(
+                    "%s did not finish within %.0f s: cancelled", service.name, STOP_GRACE_S
+                )
+                task.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await task
+                return 1
+        result = task.result()
         log.info(
             "%s finished after %d ticks; counters %s",
             service.name,

@@ -18,21 +18,25 @@ import contextlib
 import ctypes
 import math
 import os
+import re
+import secrets
 import signal
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from common import codec, keys
-from common.bus.base import Bus, Subscription
+from common.bus.base import Bus, BusError, Subscription
 from common.bus.zenoh_bus import open_bus
 from common.codec import DecodeError
 from common.msgs import EpisodeSummary, Health
 from common.settings import BusParams, Settings
 from services.launcher.compose import ComposeError, ServiceSpec, load_compose
 from services.launcher.healthcheck import check
+from services.launcher.ports import check_port
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_COMPOSE = REPO_ROOT / "deploy" / "compose.yaml"
@@ -45,6 +49,8 @@ FOXGLOVE_PROFILE = "foxglove"
 DEFAULT_FOXGLOVE_PORT = 8765
 EXIT_CODES = {"accepted": 0, "violated": 1, "infeasible": 1, "timeout": 1, "aborted": 3}
 GRACE_S = 10.0
+#: A robot id is one key chunk: no separators or wildcards of zenoh key expressions.
+ROBOT_ID = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -135,6 +141,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--vlm-port", type=int, default=8901, help="port of the VLM stub")
     parser.add_argument("--robot", default="robot1", help="robot id (key prefix)")
+    parser.add_argument(
+        "--episode",
+        default="",
+        help="episode id stamped on every message (default: a new random one when the "
+        "simulator runs here; give the robot's to services joining with --connect)",
+    )
     from services.planner.node import STRATEGIES
 
     parser.add_argument(
@@ -220,6 +232,8 @@ class Launcher:
         env.update(
             {
                 "COEXPLORE_ROBOT_ID": a.robot,
+                "COEXPLORE_EPISODE_ID": a.episode,
+                "COEXPLORE_PARENT_PID": str(os.getpid()),
                 "COEXPLORE_SEED": str(a.seed),
                 "COEXPLORE_CLOCK_MODE": a.clock,
                 "COEXPLORE_REALTIME_RATE": str(a.rate),
@@ -246,11 +260,40 @@ class Launcher:
             env["COEXPLORE_WORLD__HOUSE_SEED"] = str(a.house_seed)
         return env
 
+    def check_options(self) -> None:
+        """Numeric ranges and names of the options (ValueError names the option)."""
+        a = self.args
+
+        def within(option: str, value: float, low: float, high: float, *, open_low: bool) -> None:
+            ok = math.isfinite(value) and (value > low if open_low else value >= low)
+            if not ok or value > high:
+                bound = f"({low:g}" if open_low else f"[{low:g}"
+                raise ValueError(f"{option} {value:g}: must lie in {bound}, {high:g}]")
+
+        within("--rate", a.rate, 0.0, 100.0, open_low=True)
+        within("--seed", a.seed, 0, 2**63 - 1, open_low=False)
+        within("--max-sim-time", a.max_sim_time, 0.0, 86_400.0, open_low=True)
+        if a.house_seed is not None:
+            within("--house-seed", a.house_seed, 0, 2**63 - 1, open_low=False)
+        for option, port in (("--port", a.port), ("--vlm-port", a.vlm_port)) + (
+            (("--foxglove", a.foxglove),) if a.foxglove is not None else ()
+        ):
+            within(option, port, 1, 65535, open_low=False)
+        if not ROBOT_ID.fullmatch(a.robot):
+            raise ValueError(f"--robot {a.robot!r}: 1-64 letters, digits, '_' or '-'")
+        if a.episode and not ROBOT_ID.fullmatch(a.episode):
+            raise ValueError(f"--episode {a.episode!r}: 1-64 letters, digits, '_' or '-'")
+        if a.connect and not re.fullmatch(r"(tcp|tls|udp|quic)/[^\s]+:\d+", a.connect):
+            raise ValueError(f"--connect {a.connect!r}: expected e.g. tcp/192.168.1.10:7447")
+
     def check_inputs(self) -> None:
-        """Reject a bad mission or house before anything starts (ValueError says where)."""
+        """Reject a bad option, mission or house before anything starts (ValueError says
+        where, in one line)."""
         from common.ltlf.compiler import compile_ltlf
         from common.ltlf.mission_file import load_mission, mission_formula, parse_placeholders
+        from common.world.load import check_house_file
 
+        self.check_options()
         # The services run in the repository: hand them absolute paths.
         self.args.mission = str(_resolve(self.args.mission))
         if self.args.house not in ("two_room", "generated"):
@@ -258,8 +301,13 @@ class Launcher:
         spec = load_mission(self.args.mission, parse_placeholders(self.args.placeholders) or None)
         compile_ltlf(mission_formula(spec), tuple(spec.atoms))
         house = str(self.args.house)
-        if house not in ("two_room", "generated") and not Path(house).is_file():
-            raise ValueError(f"--house {house}: not two_room, generated or a house JSON file")
+        if house not in ("two_room", "generated"):
+            if not Path(house).is_file():
+                raise ValueError(f"--house {house}: not two_room, generated or a house JSON file")
+            try:
+                check_house_file(house)
+            except ValueError as exc:
+                raise ValueError(f"--house {house}: {exc}") from exc
         if self.args.start:
             try:
                 values = [float(v) for v in self.args.start.split(",")]
@@ -267,6 +315,32 @@ class Launcher:
                 values = []
             if len(values) != 3 or not all(math.isfinite(v) for v in values):
                 raise ValueError(f"--start {self.args.start}: expected X,Y,YAW (three numbers)")
+
+    def check_environment(self, env: dict[str, str]) -> None:
+        """The settings every service will read (COEXPLORE_* variables included), so that
+        a bad override fails here, in one line, not in each service."""
+        from pydantic import ValidationError
+
+        names = {k: v for k, v in env.items() if k.startswith("COEXPLORE_")}
+        try:
+            with _environment(names):
+                Settings()
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            where = ".".join(str(p) for p in first["loc"])
+            raise ValueError(f"settings {where}: {first['msg']} (from COEXPLORE_*)") from None
+
+    def check_ports(self, names: list[str]) -> None:
+        """Ports this run listens on must be free: a taken router port would make the
+        services join someone else's router."""
+        a = self.args
+        host = "0.0.0.0" if a.listen_all else "127.0.0.1"
+        if "router" in names:
+            check_port("the zenoh router", "--port", host, a.port)
+        if "vlm_stub" in names:
+            check_port("the VLM stub", "--vlm-port", "127.0.0.1", a.vlm_port)
+        if "viewer" in names:
+            check_port("the Foxglove view", "--foxglove", host, a.foxglove or DEFAULT_FOXGLOVE_PORT)
 
     def selected(self, specs: dict[str, ServiceSpec]) -> list[str]:
         """The services to run here: those of no profile or an active one (``--foxglove``
@@ -383,25 +457,45 @@ class Launcher:
 
     # --------------------------------------------------------------------- bus
     async def _open_bus(self, settings: Settings) -> None:
-        bus = await open_bus(settings.bus)
+        # The router answered its healthcheck; a loaded machine may still refuse the
+        # first session: retry within the connect timeout rather than fail the run.
+        deadline = time.monotonic() + settings.bus.connect_timeout_s
+        while True:
+            try:
+                bus = await open_bus(settings.bus)
+                break
+            except BusError:
+                if time.monotonic() > deadline:
+                    raise RuntimeError(
+                        f"cannot open a session with the router {settings.bus.connect[0]}"
+                    ) from None
+                await asyncio.sleep(0.5)
         self._bus = bus
         episode = bus.subscribe(keys.episode(self.args.robot))
         health = bus.subscribe(keys.health(self.args.robot, "*"))
         self._tasks.append(asyncio.create_task(self._on_episode(episode)))
         self._tasks.append(asyncio.create_task(self._on_health(health)))
 
+    def _ours(self, episode: str) -> bool:
+        return not self.args.episode or not episode or episode == self.args.episode
+
     async def _on_episode(self, sub: Subscription) -> None:
         async for sample in sub:
             try:
-                self.summary = codec.decode(sample.payload, EpisodeSummary)
+                summary = codec.decode(sample.payload, EpisodeSummary)
             except DecodeError:
                 continue
+            if not self._ours(summary.header.episode):
+                continue
+            self.summary = summary
             self._event.set()
 
     async def _on_health(self, sub: Subscription) -> None:
         async for sample in sub:
             with contextlib.suppress(DecodeError):
                 msg = codec.decode(sample.payload, Health)
+                if not self._ours(msg.header.episode):
+                    continue
                 previous = self.health.get(msg.service)
                 if msg.status == "stopped" and previous is not None:
                     # Keep how it was doing while it ran, with its final counters.
@@ -440,9 +534,14 @@ class Launcher:
             state_dir = self.args.state_dir or Path(tmp)
             try:
                 self.check_inputs()
+                if not self.args.episode and not self.args.connect:
+                    # One id per run: an orphan of an earlier run cannot feed this one.
+                    self.args.episode = secrets.token_hex(6)
                 env = self.environment(state_dir)
+                self.check_environment(env)
                 specs = load_compose(self.args.compose, env)
                 names = self.selected(specs)
+                self.check_ports(names)
             except (ComposeError, ValueError) as exc:
                 print(f"coexplore up: {exc}", file=sys.stderr)
                 return 2
@@ -509,7 +608,12 @@ class Launcher:
             "=" * 64,
             f"coexplore up  mission {a.mission}  house {a.house}  seed {a.seed}  clock {a.clock}",
         ]
+        if a.episode:
+            lines.append(f"  episode     {a.episode}")
         s = self.summary
+        if s is not None and s.mission_name:
+            # The mission that ran to the end: after `coexplore mission set`, not the file's.
+            lines.append(f"  mission     {s.mission_name}   {s.formula}".rstrip())
         if s is not None:
             speed = s.sim_time_s / s.wall_time_s if s.wall_time_s > 0 else float("nan")
             if s.gt_satisfied is None:
@@ -535,6 +639,9 @@ class Launcher:
             lines.append("  interrupted: every service was stopped")
         for reason in self.failed:
             lines.append(f"  failure     {reason}")
+        vlm = self._vlm_line()
+        if vlm:
+            lines.append(vlm)
         for name in LOCKSTEP_SERVICES:
             h = self.health.get(name)
             if h is not None:
@@ -542,6 +649,35 @@ class Launcher:
                 lines.append(f"  {name:<11} {h.status:<9} {counters or '-'}")
         lines.append("=" * 64)
         print("\n".join(lines), flush=True)
+
+    def _vlm_line(self) -> str:
+        """What went wrong with the VLM, from perception's health ("" when nothing did)."""
+        h = self.health.get("perception")
+        if h is None:
+            return ""
+        c = h.counters
+        failed, refused = c.get("vlm_errors", 0), c.get("breaker_rejected", 0)
+        if not failed and not refused:
+            return ""
+        kind = "UNREACHABLE" if c.get("connection_errors", 0) else "FAILING"
+        url = self.args.vlm_url or "the VLM stub"
+        line = f"  vlm         {kind} ({url}): {failed} questions failed, {refused} not asked"
+        return line + (f"; {h.detail}" if h.detail else "")
+
+
+@contextlib.contextmanager
+def _environment(values: dict[str, str]) -> Iterator[None]:
+    """``os.environ`` holding exactly ``values`` among COEXPLORE_* names, meanwhile."""
+    saved = {k: v for k, v in os.environ.items() if k.startswith("COEXPLORE_")}
+    for k in saved:
+        del os.environ[k]
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k in values:
+            os.environ.pop(k, None)
+        os.environ.update(saved)
 
 
 def main(argv: list[str]) -> int:

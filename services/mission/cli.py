@@ -32,11 +32,64 @@ from common.ltlf.params import MissionParams
 from common.msgs import MissionSpec
 
 
-def _load(path: str, placeholders: str) -> MissionSpec:
+def _load(path: str, placeholders: str, *, concrete: bool = False) -> MissionSpec:
+    """The mission of ``path``; a family file without ``placeholders`` is checked with its
+    placeholders standing for themselves (said on stderr), or refused when ``concrete``
+    (a mission to run)."""
     given = parse_placeholders(placeholders)
-    if not given:
-        given = {p: p for p in declared_placeholders(path)}
+    declared = declared_placeholders(path)
+    if declared and not given:
+        names = ", ".join(declared)
+        example = ",".join(f"{p}=CATEGORY" for p in declared)
+        if concrete:
+            raise ValueError(
+                f"{path} is a mission family (placeholders {names}): give --placeholders {example}"
+            )
+        print(
+            f"coexplore mission: note: {path} is a mission family; its placeholders "
+            f"({names}) stand for themselves here; --placeholders {example} checks one "
+            "mission of it",
+            file=sys.stderr,
+        )
+        given = {p: p for p in declared}
     return load_mission(path, given)
+
+
+def known_categories() -> frozenset[str]:
+    """The object categories the houses and the label matcher know (ProcTHOR's object
+    types and the synonyms' targets)."""
+    from common.scene.labels import NEAR_CATEGORIES, SYNONYMS
+    from common.world.house import category_words
+    from common.world.procthor import asset_sizes
+
+    known = {category_words(t) for t, _ in asset_sizes().values()}
+    known |= set(SYNONYMS.values()) | set(NEAR_CATEGORIES)
+    for near in NEAR_CATEGORIES.values():
+        known |= set(near)
+    return frozenset(known)
+
+
+def unknown_category_warnings(spec: MissionSpec, skip: frozenset[str] = frozenset()) -> list[str]:
+    """One line per atom whose category no house or detector names, with the nearest
+    known ones (a typo, or an open-vocabulary category on purpose); categories in
+    ``skip`` (unfilled placeholders) pass."""
+    import difflib
+
+    from common.scene.labels import SYNONYMS, normalize
+
+    known = known_categories()
+    lines = []
+    for atom, a in spec.atoms.items():
+        category = normalize(a.object)
+        if category in known or category in SYNONYMS or a.object in skip:
+            continue
+        near = difflib.get_close_matches(category, sorted(known), n=3, cutoff=0.6)
+        hint = f"; nearest known: {', '.join(near)}" if near else ""
+        lines.append(
+            f"warning: atom {atom!r}: category {a.object!r} is not one the houses or the "
+            f"detector know (the VLM may still name it){hint}"
+        )
+    return lines
 
 
 def _fmt(x: float) -> str:
@@ -272,14 +325,17 @@ def main(argv: list[str]) -> int:
     send.add_argument("--robot", default="robot1", help="robot id")
     args = parser.parse_args(argv)
     try:
-        spec = _load(args.file, args.placeholders)
+        spec = _load(args.file, args.placeholders, concrete=args.command == "set")
         dfa = compile_ltlf(spec.formula, tuple(spec.atoms))
     except MissionFileError as exc:
         print(f"coexplore mission: {exc}", file=sys.stderr)
         return 1
-    except ValueError as exc:  # --placeholders syntax
+    except ValueError as exc:  # --placeholders syntax, a family to run, a formula too large
         print(f"coexplore mission: {exc}", file=sys.stderr)
         return 2
+    unfilled = frozenset() if args.placeholders else frozenset(declared_placeholders(args.file))
+    for line in unknown_category_warnings(spec, unfilled):
+        print(f"coexplore mission: {line}", file=sys.stderr)
     if args.command == "check":
         print(report(spec, dfa))
         return 0

@@ -4,6 +4,8 @@ in-process run; Ctrl-C leaves no process and no zenoh shared-memory file behind.
 
 from __future__ import annotations
 
+import contextlib
+import os
 import re
 import signal
 import subprocess
@@ -260,3 +262,68 @@ def test_split_across_two_launchers_gives_the_same_episode() -> None:
     in_process = run_in_process(seed=0)
     assert in_process.summary is not None
     assert digest(robot_out) == in_process.summary.trajectory_sha256
+
+
+def _gone(pid: int) -> bool:
+    """Whether ``pid`` has exited (a zombie waiting for its new parent counts)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return True
+    return state in ("Z", "X")
+
+
+def test_sigkill_of_the_launcher_leaves_no_service_running() -> None:
+    proc = start_up("--clock", "realtime")
+    assert proc.stdout is not None
+    pids: dict[str, int] = {}
+    for line in proc.stdout:
+        match = re.match(r"(\w+)\s+\| started: .* \(pid (\d+)\)", line)
+        if match:
+            pids[match.group(1)] = int(match.group(2))
+            if match.group(1) == "planner":
+                break
+    assert "sim_bridge" in pids, pids
+    proc.kill()
+    proc.wait()
+    proc.stdout.close()
+    killed = time.monotonic()
+    deadline = killed + 20.0
+    while time.monotonic() < deadline and not all(_gone(p) for p in pids.values()):
+        time.sleep(0.2)  # polling for the exits, which come from the services themselves
+    left = [name for name, pid in pids.items() if not _gone(pid)]
+    for pid in pids.values():
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+    assert not left, f"still running {time.monotonic() - killed:.0f} s after the kill: {left}"
+    print(f"every service gone {time.monotonic() - killed:.1f} s after SIGKILL of the launcher")
+
+
+def test_a_run_never_joins_a_router_it_did_not_start() -> None:
+    """Someone else's router on the port: refused with the holder and --port named."""
+    port, vlm_port = free_port(), free_port()
+    other = start_up("--only", "router", "--quiet", port=port, vlm_port=vlm_port)
+    try:
+        deadline = time.monotonic() + 30
+        import socket
+
+        while time.monotonic() < deadline:
+            with socket.socket() as sock:
+                if sock.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.2)  # waiting for the other router to listen
+        run = subprocess.run(
+            [sys.executable, "-m", "services.launcher.cli", "up", "--port", str(port)],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=False,
+        )
+    finally:
+        other.send_signal(signal.SIGINT)
+        other.communicate(timeout=60)
+    assert run.returncode == 2, run.stdout[-2000:] + run.stderr[-2000:]
+    assert f"port {port} on 127.0.0.1 is taken by pid" in run.stderr
+    assert "services.router" in run.stderr and "--port PORT" in run.stderr
+    assert "started" not in run.stdout

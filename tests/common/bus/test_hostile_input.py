@@ -235,6 +235,7 @@ async def test_messages_of_another_episode_are_dropped() -> None:
     assert runtime._foreign(orphan)
     ours = orphan.model_copy(update={"episode": "ep-1"})
     assert not runtime._foreign(ours)
+    assert not runtime._foreign(orphan.model_copy(update={"episode": ""}))  # unknown
     runtime._accept(state, ours, PoseStamped(header=ours, pose=P))
     assert runtime.counters["other_episode"] == 1
     ctx = await runtime._run_tick(0, 0.0, 0.1)

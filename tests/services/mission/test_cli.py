@@ -59,3 +59,44 @@ def test_show_writes_a_png(tmp_path: Path) -> None:
     args = ["show", str(MISSIONS / "family_disjunctive.yaml"), "--png", str(out)]
     assert main([*args, "--placeholders", "a=fridge,b=bed,c=sofa,d=television"]) == 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_check_explains_a_missing_file_or_a_yaml_error_without_a_traceback(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    missing = tmp_path / "nope.yaml"
+    assert main(["check", str(missing)]) == 1
+    err = capsys.readouterr().err
+    assert str(missing) in err and "cannot read" in err and "Traceback" not in err
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("name: x\nformula: [F a\natoms: {a: {object: sofa}}\n")
+    assert main(["check", str(broken)]) == 1
+    err = capsys.readouterr().err
+    assert f"{broken}:" in err and "Traceback" not in err
+
+
+def test_a_family_checked_without_placeholders_says_so_and_cannot_be_set(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    family = str(MISSIONS / "family_sequential.yaml")
+    assert main(["check", family]) == 0
+    err = capsys.readouterr().err
+    assert "mission family" in err and "--placeholders a=CATEGORY" in err
+    assert "warning" not in err  # the placeholders are not unknown categories
+    assert main(["set", family, "--connect", "tcp/127.0.0.1:1"]) == 2
+    assert "give --placeholders" in capsys.readouterr().err
+
+
+def test_unknown_categories_are_warned_with_the_nearest_known(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    odd = tmp_path / "odd.yaml"
+    odd.write_text(
+        "name: odd\nformula: F u & F f & F c\natoms:\n"
+        "  u: {object: unicorn}\n  f: {object: fridg}\n  c: {object: couch}\n"
+    )
+    assert main(["check", str(odd)]) == 0
+    err = capsys.readouterr().err
+    assert "'unicorn' is not one the houses or the detector know" in err
+    assert "'fridg'" in err and "nearest known: fridge" in err
+    assert "couch" not in err  # a synonym of sofa
