@@ -530,6 +530,17 @@ class Health(Message):
 
 EpisodeOutcome = Literal["accepted", "violated", "infeasible", "timeout", "aborted"]
 
+#: The exit code of an episode's outcome (``coexplore up``, and the sim_bridge process,
+#: so that ``docker compose up --exit-code-from sim_bridge`` reports it): 0 mission
+#: accomplished, 1 violated / infeasible / timeout, 3 the run broke.
+OUTCOME_EXIT_CODES: dict[str, int] = {
+    "accepted": 0,
+    "violated": 1,
+    "infeasible": 1,
+    "timeout": 1,
+    "aborted": 3,
+}
+
 
 class EpisodeSummary(Message):
     """The end of an episode, ``sim/episode``: what ``coexplore up`` prints.

@@ -102,6 +102,10 @@ class BusParams(BaseModel):
     connect: tuple[str, ...] = ("tcp/127.0.0.1:7447",)
     listen: tuple[str, ...] = ()
     mode: Literal["peer", "client", "router"] = "client"
+    #: A zenoh JSON5 configuration file (``deploy/zenoh/*.json5``: TLS, user/password,
+    #: access control). What it sets wins; ``mode``, ``connect`` and ``listen`` above fill
+    #: only what it leaves unset.
+    config_file: str | None = None
     shared_memory: bool = False
     connect_timeout_s: float = 10.0
     close_timeout_s: float = 5.0

@@ -9,6 +9,7 @@ COPY common ./common
 COPY services ./services
 COPY bench ./bench
 COPY missions ./missions
+COPY deploy/zenoh ./deploy/zenoh
 RUN pip install .
 
 # The services reach each other through the zenoh router on 7447; the VLM stub serves 8901.

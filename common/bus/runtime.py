@@ -152,6 +152,8 @@ class ServiceRuntime:
         self._tasks: list[asyncio.Task[None]] = []
         self._closeables: list[Closeable | Subscription] = []
         self._stop = asyncio.Event()
+        #: Set once every subscription, queryable and the liveliness token are declared.
+        self.started = asyncio.Event()
         #: A bus that hands receivers the message with its bytes (InMemoryBus on a
         #: network that shares messages).
         self._publish_message: Callable[..., Awaitable[None]] | None = (
@@ -178,6 +180,7 @@ class ServiceRuntime:
         self._closeables.append(
             await self.bus.declare_liveliness(keys.liveliness(self.robot, self.service.name))
         )
+        self.started.set()
 
     async def _close(self) -> None:
         release = getattr(self.service, "aclose", None)

@@ -26,16 +26,40 @@ from common.settings import BusParams
 log = logging.getLogger(__name__)
 
 
+def _load_file(path: str) -> tuple[zenoh.Config, dict[str, Any]]:
+    """The zenoh configuration in ``path`` and the keys it sets (as JSON), or BusError."""
+    try:
+        conf = zenoh.Config.from_file(path)
+    except (zenoh.ZError, OSError, ValueError) as exc:
+        raise BusError(f"zenoh configuration {path}: {exc}") from exc
+    given: dict[str, Any] = {}
+    for key in ("mode", "connect/endpoints", "listen/endpoints"):
+        with contextlib.suppress(Exception):
+            given[key] = json.loads(conf.get_json(key))
+    return conf, given
+
+
 def make_config(params: BusParams) -> zenoh.Config:
-    """A zenoh configuration from the project's bus parameters."""
-    conf = zenoh.Config()
-    conf.insert_json5("mode", json.dumps(params.mode))
-    conf.insert_json5("connect/endpoints", json.dumps(list(params.connect)))
-    conf.insert_json5("listen/endpoints", json.dumps(list(params.listen)))
+    """A zenoh configuration from the project's bus parameters (and its config file)."""
+    if params.config_file:
+        conf, given = _load_file(params.config_file)
+        # zenoh reports a mode the file leaves unset as its default, "peer": the file's
+        # mode is taken only when it is not that default.
+        mode = given.get("mode") if given.get("mode") not in (None, "peer") else params.mode
+        if not given.get("connect/endpoints") and mode != "router":
+            conf.insert_json5("connect/endpoints", json.dumps(list(params.connect)))
+        if not given.get("listen/endpoints"):
+            conf.insert_json5("listen/endpoints", json.dumps(list(params.listen)))
+    else:
+        conf = zenoh.Config()
+        mode = params.mode
+        conf.insert_json5("connect/endpoints", json.dumps(list(params.connect)))
+        conf.insert_json5("listen/endpoints", json.dumps(list(params.listen)))
+        conf.insert_json5("transport/shared_memory/enabled", json.dumps(params.shared_memory))
+    conf.insert_json5("mode", json.dumps(mode))
     conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("scouting/gossip/enabled", "true" if params.mode != "client" else "false")
-    conf.insert_json5("transport/shared_memory/enabled", json.dumps(params.shared_memory))
-    if params.mode == "client":
+    conf.insert_json5("scouting/gossip/enabled", "true" if mode != "client" else "false")
+    if mode == "client":
         # Fail fast when the router is not up rather than retrying for ever.
         conf.insert_json5("connect/timeout_ms", json.dumps(int(params.connect_timeout_s * 1000)))
     return conf
@@ -226,7 +250,12 @@ async def open_bus(params: BusParams) -> ZenohBus:
     return ZenohBus(session, params)
 
 
-def open_router(listen: tuple[str, ...]) -> zenoh.Session:
-    """A zenoh router as a Python session (PyPI has no zenohd), for ``coexplore up``."""
-    params = BusParams(mode="router", connect=(), listen=listen)
-    return zenoh.open(make_config(params))
+def open_router(listen: tuple[str, ...], config_file: str | None = None) -> zenoh.Session:
+    """A zenoh router as a Python session (PyPI has no zenohd), for ``coexplore up``;
+    ``config_file`` adds TLS, authentication and access control."""
+    params = BusParams(mode="router", connect=(), listen=listen, config_file=config_file)
+    conf = make_config(params)
+    try:
+        return zenoh.open(conf)
+    except zenoh.ZError as exc:
+        raise BusError(f"cannot start the zenoh router on {', '.join(listen)}: {exc}") from exc

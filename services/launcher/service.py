@@ -28,6 +28,7 @@ import os
 import signal
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from types import ModuleType
 
 from common.bus.runtime import ServiceRuntime
@@ -98,6 +99,7 @@ async def run_module(module: ModuleType, settings: Settings, args: argparse.Name
     stop = asyncio.Event()
     on_stop: list[Callable[[], None]] = []
     _install_signal_handlers(stop, on_stop)
+    _health_file_remove()  # a file left by an earlier run of this container
     parent = _expected_parent()
     watcher = (
         asyncio.create_task(_watch_parent(parent, stop, on_stop)) if parent is not None else None
@@ -126,9 +128,11 @@ async def _run_until_stopped(
         runtime = ServiceRuntime(service, bus, settings)
         on_stop.append(runtime.stop)
         task = asyncio.create_task(runtime.run())
+        marker = asyncio.create_task(_mark_healthy(runtime))
         stopper = asyncio.create_task(stop.wait())
         await asyncio.wait({task, stopper}, return_when=asyncio.FIRST_COMPLETED)
         stopper.cancel()
+        marker.cancel()
         if not task.done():
             try:
                 await asyncio.wait_for(asyncio.shield(task), STOP_GRACE_S)
@@ -147,9 +151,32 @@ async def _run_until_stopped(
             result.ticks,
             dict(result.counters),
         )
-        return 0
+        exit_code = getattr(service, "exit_code", None)
+        return int(exit_code()) if callable(exit_code) else 0
     finally:
+        _health_file_remove()
         await bus.close()
+
+
+def _health_file() -> str:
+    return os.environ.get("COEXPLORE_HEALTH_FILE", "")
+
+
+def _health_file_remove() -> None:
+    path = _health_file()
+    if path:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+
+
+async def _mark_healthy(runtime: ServiceRuntime) -> None:
+    """Create ``COEXPLORE_HEALTH_FILE`` once the runtime is up: the container's
+    healthcheck is then ``test -f FILE``, which costs no Python process."""
+    path = _health_file()
+    if not path:
+        return
+    await runtime.started.wait()
+    await asyncio.to_thread(Path(path).write_text, f"{os.getpid()}\n", encoding="utf-8")
 
 
 def run(name: str, argv: list[str]) -> int:

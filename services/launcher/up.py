@@ -32,7 +32,7 @@ from common import codec, keys
 from common.bus.base import Bus, BusError, Subscription
 from common.bus.zenoh_bus import open_bus
 from common.codec import DecodeError
-from common.msgs import EpisodeSummary, Health
+from common.msgs import OUTCOME_EXIT_CODES, EpisodeSummary, Health
 from common.settings import BusParams, Settings
 from services.launcher.compose import ComposeError, ServiceSpec, load_compose
 from services.launcher.healthcheck import check
@@ -47,7 +47,7 @@ INFRASTRUCTURE = ("vlm_stub", "router")
 #: Compose profile of the live Foxglove view (``--foxglove``).
 FOXGLOVE_PROFILE = "foxglove"
 DEFAULT_FOXGLOVE_PORT = 8765
-EXIT_CODES = {"accepted": 0, "violated": 1, "infeasible": 1, "timeout": 1, "aborted": 3}
+EXIT_CODES = OUTCOME_EXIT_CODES
 GRACE_S = 10.0
 #: A robot id is one key chunk: no separators or wildcards of zenoh key expressions.
 ROBOT_ID = re.compile(r"[A-Za-z0-9_-]{1,64}")
@@ -403,7 +403,9 @@ class Launcher:
 
     async def _watch_exit(self, name: str, process: asyncio.subprocess.Process) -> None:
         code = await process.wait()
-        if code != 0 and not self._stopping:
+        # sim_bridge exits with its episode's outcome (1: violated, infeasible, timeout).
+        outcome = name == "sim_bridge" and code == 1
+        if code != 0 and not outcome and not self._stopping:
             self.failed.append(f"{name} exited with code {code}")
         self._event.set()
 

@@ -21,14 +21,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--listen",
         action="append",
         default=None,
-        help="endpoint to listen on (repeatable), default tcp/0.0.0.0:7447",
+        help="endpoint to listen on (repeatable), default tcp/127.0.0.1:7447 (loopback: "
+        "give tcp/0.0.0.0:7447, or a deploy/zenoh config, to serve other machines)",
+    )
+    parser.add_argument(
+        "--config",
+        default=None,
+        help="zenoh JSON5 configuration (deploy/zenoh/*.json5: TLS, users, access control); "
+        "default settings bus.config_file",
     )
 
 
 async def serve(settings: Settings, args: argparse.Namespace, stop: asyncio.Event) -> int:
-    listen = tuple(args.listen or settings.bus.listen or ("tcp/0.0.0.0:7447",))
-    session = await asyncio.to_thread(open_router, listen)
-    log.info("zenoh router listening on %s", ", ".join(listen))
+    config = args.config or settings.bus.config_file
+    default = () if config else ("tcp/127.0.0.1:7447",)
+    listen = tuple(args.listen or settings.bus.listen or default)
+    session = await asyncio.to_thread(open_router, listen, config)
+    log.info("zenoh router listening on %s", ", ".join(listen) or f"what {config} names")
     try:
         await stop.wait()
     finally:

@@ -24,6 +24,7 @@ from common.bus.service import Input, RequestHandler, TickContext
 from common.bus.zenoh_bus import open_bus
 from common.ltlf.parser import LtlfSyntaxError, parse
 from common.msgs import (
+    OUTCOME_EXIT_CODES,
     CameraFrame,
     DfaMsg,
     EpisodeOutcome,
@@ -89,6 +90,10 @@ class SimBridgeService:
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
+
+    def exit_code(self) -> int:
+        """The process's exit code: the episode's outcome (3 when none was reached)."""
+        return OUTCOME_EXIT_CODES.get(self.outcome or "aborted", 3)
 
     def health_detail(self) -> tuple[str, str]:
         if self.sim.collisions:
