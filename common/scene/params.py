@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, SecretStr, model_validator
 
 #: How the server's model writes box coordinates.
 #: ``"pixels"``: absolute pixels of the image as the server resized it (Qwen2.5-VL, whose
@@ -147,7 +147,8 @@ class VlmParams(BaseModel):
     #: Model to request; empty: the first model the server lists on ``GET /models``.
     model: str = ""
     #: Sent as ``Authorization: Bearer`` when set.
-    api_key: str | None = None
+    #: (A secret: shown as ``**********`` in any dump or log of the settings.)
+    api_key: SecretStr | None = None
     server: ServerKind = "openai"
     #: Box convention of the model behind the server. The paper's Qwen3.5 writes 0-1000.
     box_mode: BoxMode = "norm1000"

@@ -116,7 +116,8 @@ class VlmClient:
         self.params = params
         self.clock = clock
         self._sleep = sleep
-        headers = {"Authorization": f"Bearer {params.api_key}"} if params.api_key else {}
+        key = params.api_key.get_secret_value() if params.api_key is not None else ""
+        headers = {"Authorization": f"Bearer {key}"} if key else {}
         self._http = httpx.AsyncClient(
             base_url=params.url.rstrip("/"),
             headers=headers,

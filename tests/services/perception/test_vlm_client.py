@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 from collections.abc import Callable
 from typing import Any
 
@@ -355,3 +356,33 @@ async def test_prompt_nonsense_opens_the_breaker() -> None:
         assert await client.analyze_frame(b"png", 320, 240) is None
     assert client.breaker.state == "open" and calls == 3
     assert client.counters["breaker_rejected"] == 2
+
+
+class _Records(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
+async def test_the_api_key_is_never_logged() -> None:
+    seen = _Records()
+    loggers = [logging.getLogger(n) for n in ("services.perception.vlm_client", "httpx")]
+    for logger in loggers:
+        logger.addHandler(seen)
+        logger.setLevel(logging.DEBUG)
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        assert request.headers["authorization"] == "Bearer k-3f9a77"
+        raise httpx.ConnectError("refused", request=request)
+
+    client = _client(handler, api_key="k-3f9a77", retries=1)
+    assert await client.analyze_frame(b"png", 320, 240) is None
+    assert client.counters["connection_errors"] == 2
+    assert "k-3f9a77" not in repr(client.params) and "k-3f9a77" not in str(client.params)
+    assert "k-3f9a77" not in client.params.model_dump_json()
+    for logger in loggers:
+        logger.removeHandler(seen)
+    assert seen.records and not any("k-3f9a77" in r.getMessage() for r in seen.records)
