@@ -88,7 +88,7 @@ class ClockParams(BaseModel):
     #: dt_s / rate; beyond 100 the timers would spin).
     realtime_rate: float = Field(default=1.0, gt=0.0, le=100.0)
     #: The episode ends as a timeout at this sim time [s].
-    max_sim_time_s: float = Field(default=600.0, gt=0.0, le=86_400.0)
+    max_sim_time_s: float = Field(default=600.0, gt=0.0, le=1_000_000.0)
     watermark_timeout_s: float = Field(default=60.0, gt=0.0)
     #: Services the clock master waits for at every tick (lockstep).
     participants: tuple[str, ...] = ("mapping", "perception", "mission", "planner")

@@ -68,8 +68,11 @@ SEQ_WINDOW_LOCKSTEP = 64
 SEQ_WINDOW_REALTIME = 1000
 #: Consecutive far-ahead messages from one publisher after which its count is adopted.
 SEQ_RESYNC = 20
-#: Publishers remembered per input (the oldest idle one is forgotten beyond this).
-MAX_PUBLISHERS = 8
+#: Publishers remembered per input (beyond this, one no watermark names is forgotten).
+MAX_PUBLISHERS = 64
+#: Messages held per input from publishers no watermark has named (a producer's first
+#: messages, or strangers'); beyond this the oldest of them are dropped (counted).
+MAX_UNANNOUNCED = 256
 #: Ticks [count] ahead of the last handled one for which clock ticks and watermarks
 #: are kept.
 TICK_WINDOW = 64
@@ -96,10 +99,28 @@ class _InputState:
         s = self.streams.get(publisher)
         if s is None:
             if len(self.streams) >= MAX_PUBLISHERS:
-                idle = [p for p, st in self.streams.items() if not st.received]
-                del self.streams[idle[0] if idle else next(iter(self.streams))]
+                strangers = [p for p in self.streams if p not in self.announced]
+                idle = [p for p in strangers if not self.streams[p].received]
+                victims = idle or strangers or list(self.streams)
+                del self.streams[victims[0]]
             s = self.streams[publisher] = _Stream()
         return s
+
+    def trim_unannounced(self) -> int:
+        """Drop the oldest messages of unannounced publishers beyond MAX_UNANNOUNCED;
+        the count dropped."""
+        held = [
+            (arrival, p, seq)
+            for p, st in self.streams.items()
+            if p not in self.announced
+            for seq, (arrival, _) in st.received.items()
+        ]
+        excess = len(held) - MAX_UNANNOUNCED
+        if excess <= 0:
+            return 0
+        for _, p, seq in sorted(held)[:excess]:
+            del self.streams[p].received[seq]
+        return excess
 
 
 @dataclass
@@ -258,6 +279,8 @@ class ServiceRuntime:
             # Superseded by newer ones: what a keep-last input is for, not a loss.
             for seq in sorted(stream.received)[: len(stream.received) - keep]:
                 del stream.received[seq]
+        if header.publisher not in state.announced and self._lockstep_gated(state.spec.producer):
+            self.counters["unannounced_dropped"] += state.trim_unannounced()
         self._changed.set()
 
     async def _pump_input(self, sub: Subscription, state: _InputState) -> None:

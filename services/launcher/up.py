@@ -272,7 +272,7 @@ class Launcher:
 
         within("--rate", a.rate, 0.0, 100.0, open_low=True)
         within("--seed", a.seed, 0, 2**63 - 1, open_low=False)
-        within("--max-sim-time", a.max_sim_time, 0.0, 86_400.0, open_low=True)
+        within("--max-sim-time", a.max_sim_time, 0.0, 1_000_000.0, open_low=True)
         if a.house_seed is not None:
             within("--house-seed", a.house_seed, 0, 2**63 - 1, open_low=False)
         for option, port in (("--port", a.port), ("--vlm-port", a.vlm_port)) + (
