@@ -82,7 +82,7 @@ def _header(rng: random.Random, seq: int | None = None) -> Header:
 def hostile(rng: random.Random) -> tuple[str, bytes]:
     """One hostile (key, payload); the kinds cycle through the module docstring's list."""
     key = rng.choice(TOPICS)
-    kind = rng.randrange(12)
+    kind = rng.randrange(13)
     pose = PoseStamped(header=_header(rng), pose=Pose2D(x_m=1.0, y_m=2.0, yaw_rad=0.0))
     if kind == 0:
         return key, rng.randbytes(rng.randrange(0, 300))
@@ -159,8 +159,10 @@ def hostile(rng: random.Random) -> tuple[str, bytes]:
             rooms=(),
         )
         return keys.scene_graph(ROBOT), codec.encode(graph)
-    # a message nested too deep for any decoder
-    return key, b"\x91" * 5000 + b"\xc0"
+    if kind == 11:  # a message nested too deep for any decoder
+        return key, b"\x91" * 5000 + b"\xc0"
+    # a valid pose far ahead in its (stranger's) sequence
+    return keys.pose(ROBOT), codec.encode(pose)
 
 
 async def _fuzzed_episode(seed: int) -> tuple[Any, int]:
