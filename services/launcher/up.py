@@ -661,7 +661,8 @@ class Launcher:
         failed, refused = c.get("vlm_errors", 0), c.get("breaker_rejected", 0)
         if not failed and not refused:
             return ""
-        kind = "UNREACHABLE" if c.get("connection_errors", 0) else "FAILING"
+        unreachable = c.get("connection_errors", 0) or "connection error" in h.detail
+        kind = "UNREACHABLE" if unreachable else "FAILING"
         url = self.args.vlm_url or "the VLM stub"
         line = f"  vlm         {kind} ({url}): {failed} questions failed, {refused} not asked"
         return line + (f"; {h.detail}" if h.detail else "")

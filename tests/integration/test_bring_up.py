@@ -224,6 +224,10 @@ def test_a_dead_vlm_degrades_perception_not_the_run() -> None:
     assert run.returncode == 1, run.stdout[-3000:]
     assert "outcome     INFEASIBLE" in run.stdout
     assert re.search(r"^  perception\s+degraded", run.stdout, re.M), run.stdout[-2000:]
+    # The summary says why the robot was blind.
+    assert re.search(r"^  vlm\s+UNREACHABLE \(http://127\.0\.0\.1:\d+/v1\)", run.stdout, re.M), (
+        run.stdout[-2000:]
+    )
 
 
 def test_a_bad_mission_is_rejected_before_anything_starts(tmp_path: Path) -> None:
