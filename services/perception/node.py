@@ -150,13 +150,22 @@ class PerceptionService:
             is_keyframe(self._last_keyframe, self._viewpoint(frame), self.settings.perception)
             or self._still_keyframe(frame)
         )
-        if self._last_keyframe is None or keyframe:
-            await self._ask_related()
-        if keyframe and isinstance(frame, CameraFrame):
-            analysis = await self._handle_keyframe(frame)
-            if analysis is not None:
-                key = keys.detections(self.robot)
-                ctx.publish(key, detections_message(ctx.header(key), frame, analysis))
+        analysis: FrameAnalysis | None = None
+        try:
+            # One deadline for every question of the tick (frame_deadline_s, below the
+            # lockstep watermark timeout): a hanging VLM answering the L_rel question
+            # and then the keyframe's one after the other must not stall the clock.
+            async with asyncio.timeout(self.settings.vlm.frame_deadline_s):
+                if self._last_keyframe is None or keyframe:
+                    await self._ask_related()
+                if keyframe and isinstance(frame, CameraFrame):
+                    analysis = await self._handle_keyframe(frame)
+        except TimeoutError:
+            self.counters["vlm_tick_deadline"] += 1
+            log.warning("the VLM questions of tick %d ran out of time", ctx.tick)
+        if analysis is not None and isinstance(frame, CameraFrame):
+            key = keys.detections(self.robot)
+            ctx.publish(key, detections_message(ctx.header(key), frame, analysis))
         self._mirror_counters(ctx)
         key = keys.scene_graph(self.robot)
         ctx.publish(key, self.builder.to_message(ctx.header(key)))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import asyncio
 import math
 from collections import Counter
 from collections.abc import AsyncIterator
@@ -200,3 +201,29 @@ def test_build_and_arguments(tmp_path: Path) -> None:
     )
     args = parser.parse_args(["--mission", str(mission)])
     assert node.mission_categories(args) == ("washing machine", "bed", "sofa")
+
+
+async def test_a_hanging_vlm_cannot_hold_a_tick_beyond_the_frame_deadline() -> None:
+    """The L_rel question and the keyframe's share one deadline per tick: two questions
+    of 45 s each used to stall lockstep past its 60 s watermark timeout."""
+    asked: list[str] = []
+
+    async def hang(request: httpx.Request) -> httpx.Response:
+        asked.append(request.url.path)
+        await asyncio.sleep(30)
+        raise AssertionError("never answered")
+
+    vlm = Settings().vlm.model_copy(update={"frame_deadline_s": 0.3})
+    settings = Settings().model_copy(update={"vlm": vlm})
+    # The client's own deadline per question is longer than the tick's.
+    client = VlmClient(
+        VlmParams(url="http://vlm.test/v1", model="m", frame_deadline_s=0.5, retries=0),
+        transport=httpx.MockTransport(hang),
+    )
+    service = node.PerceptionService(settings, ["fridge"], client)
+    ctx = _ctx(0, _frame(0, 0.0, FrameTruth("kitchen", (FRIDGE,))))
+    await service.on_tick(ctx)
+    assert asked == ["/v1/chat/completions"]  # L_rel only: the keyframe was not asked
+    assert ctx.counters["vlm_tick_deadline"] == 1
+    assert [k for k, _ in ctx.outbox] == [keys.scene_graph(ROBOT)]
+    await client.aclose()
