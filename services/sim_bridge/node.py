@@ -188,7 +188,17 @@ class SimBridgeService:
             mission_name=self.mission_name,
             trajectory_sha256=self._trajectory.hexdigest(),
         )
-        ctx.publish(key, self._judged(summary, ctx.dt_s))
+        judged = self._judged(summary, ctx.dt_s)
+        # What a container's log shows (no launcher prints a summary there).
+        log.info(
+            "episode %s at %.1f s sim time (mission %r, trajectory %s): %s",
+            judged.outcome.upper(),
+            judged.sim_time_s,
+            judged.mission_name,
+            judged.trajectory_sha256,
+            judged.end_reason or "-",
+        )
+        ctx.publish(key, judged)
 
     def _judged(self, summary: EpisodeSummary, dt_s: float) -> EpisodeSummary:
         """The summary with the ground truth's verdict (:mod:`common.world.judge`)."""

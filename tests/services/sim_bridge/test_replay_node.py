@@ -6,6 +6,8 @@ from __future__ import annotations
 import asyncio
 from pathlib import Path
 
+import pytest
+
 from common import codec, keys
 from common.bus.memory import InMemoryNetwork
 from common.bus.runtime import ServiceRuntime
@@ -34,7 +36,8 @@ async def _grids(net: InMemoryNetwork) -> tuple[list[bytes], asyncio.Task[None]]
     return out, asyncio.create_task(collect())
 
 
-async def test_replay_reproduces_the_map(tmp_path: Path) -> None:
+async def test_replay_reproduces_the_map(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level("INFO", logger="services.sim_bridge.node")
     path = tmp_path / "run.mcap"
     net = InMemoryNetwork()
     original, collector = await _grids(net)
@@ -49,6 +52,8 @@ async def test_replay_reproduces_the_map(tmp_path: Path) -> None:
     await asyncio.wait_for(asyncio.gather(*(r.run() for r in runtimes)), 60)
     stop.set()
     await recorder
+    # The outcome is in sim_bridge's log (what a container shows).
+    assert any(r.getMessage().startswith("episode TIMEOUT at 2.0 s") for r in caplog.records)
     collector.cancel()
     recorded_keys = {key for _, key, _ in read_recording(path)}
     assert keys.scan(ROBOT) in recorded_keys and keys.grid(ROBOT) in recorded_keys
