@@ -82,10 +82,14 @@ class ClockParams(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     mode: Literal["lockstep", "realtime"] = "lockstep"
-    dt_s: float = 0.1
-    realtime_rate: float = 1.0
-    max_sim_time_s: float = 600.0
-    watermark_timeout_s: float = 60.0
+    #: One tick [s] of sim time.
+    dt_s: float = Field(default=0.1, gt=0.0, le=1.0)
+    #: Sim seconds per wall second in real time (a service's timer period is
+    #: dt_s / rate; beyond 100 the timers would spin).
+    realtime_rate: float = Field(default=1.0, gt=0.0, le=100.0)
+    #: The episode ends as a timeout at this sim time [s].
+    max_sim_time_s: float = Field(default=600.0, gt=0.0, le=1_000_000.0)
+    watermark_timeout_s: float = Field(default=60.0, gt=0.0)
     #: Services the clock master waits for at every tick (lockstep).
     participants: tuple[str, ...] = ("mapping", "perception", "mission", "planner")
 
@@ -98,6 +102,10 @@ class BusParams(BaseModel):
     connect: tuple[str, ...] = ("tcp/127.0.0.1:7447",)
     listen: tuple[str, ...] = ()
     mode: Literal["peer", "client", "router"] = "client"
+    #: A zenoh JSON5 configuration file (``deploy/zenoh/*.json5``: TLS, user/password,
+    #: access control). What it sets wins; ``mode``, ``connect`` and ``listen`` above fill
+    #: only what it leaves unset.
+    config_file: str | None = None
     shared_memory: bool = False
     connect_timeout_s: float = 10.0
     close_timeout_s: float = 5.0
@@ -115,7 +123,10 @@ class Settings(BaseSettings):
     )
 
     robot_id: str = "robot1"
-    seed: int = 0
+    #: The episode every message is stamped with (``coexplore up`` draws one per run);
+    #: services drop messages of another episode. Empty: accept any.
+    episode_id: str = Field(default="", max_length=64)
+    seed: int = Field(default=0, ge=0)
     clock: ClockParams = ClockParams()
     bus: BusParams = BusParams()
     world: WorldParams = WorldParams()

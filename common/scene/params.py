@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, SecretStr, model_validator
 
 #: How the server's model writes box coordinates.
 #: ``"pixels"``: absolute pixels of the image as the server resized it (Qwen2.5-VL, whose
@@ -147,7 +147,8 @@ class VlmParams(BaseModel):
     #: Model to request; empty: the first model the server lists on ``GET /models``.
     model: str = ""
     #: Sent as ``Authorization: Bearer`` when set.
-    api_key: str | None = None
+    #: (A secret: shown as ``**********`` in any dump or log of the settings.)
+    api_key: SecretStr | None = None
     server: ServerKind = "openai"
     #: Box convention of the model behind the server. The paper's Qwen3.5 writes 0-1000.
     box_mode: BoxMode = "norm1000"
@@ -172,6 +173,9 @@ class VlmParams(BaseModel):
     #: ... and lets one trial call through after this long [s].
     breaker_reset_s: float = Field(default=10.0, gt=0)
     max_tokens: int = Field(default=1024, ge=16)
+    #: Largest HTTP answer body read [bytes]; a larger one is refused unread (an answer
+    #: of ``max_tokens`` tokens is a few kB).
+    max_answer_bytes: int = Field(default=4 * 1024 * 1024, ge=1024)
     #: Most objects asked for per frame.
     max_objects: int = Field(default=30, ge=1)
     #: Most related categories asked for per mission category.

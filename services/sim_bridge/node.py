@@ -24,6 +24,7 @@ from common.bus.service import Input, RequestHandler, TickContext
 from common.bus.zenoh_bus import open_bus
 from common.ltlf.parser import LtlfSyntaxError, parse
 from common.msgs import (
+    OUTCOME_EXIT_CODES,
     CameraFrame,
     DfaMsg,
     EpisodeOutcome,
@@ -89,6 +90,10 @@ class SimBridgeService:
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
+
+    def exit_code(self) -> int:
+        """The process's exit code: the episode's outcome (3 when none was reached)."""
+        return OUTCOME_EXIT_CODES.get(self.outcome or "aborted", 3)
 
     def health_detail(self) -> tuple[str, str]:
         if self.sim.collisions:
@@ -183,7 +188,17 @@ class SimBridgeService:
             mission_name=self.mission_name,
             trajectory_sha256=self._trajectory.hexdigest(),
         )
-        ctx.publish(key, self._judged(summary, ctx.dt_s))
+        judged = self._judged(summary, ctx.dt_s)
+        # What a container's log shows (no launcher prints a summary there).
+        log.info(
+            "episode %s at %.1f s sim time (mission %r, trajectory %s): %s",
+            judged.outcome.upper(),
+            judged.sim_time_s,
+            judged.mission_name,
+            judged.trajectory_sha256,
+            judged.end_reason or "-",
+        )
+        ctx.publish(key, judged)
 
     def _judged(self, summary: EpisodeSummary, dt_s: float) -> EpisodeSummary:
         """The summary with the ground truth's verdict (:mod:`common.world.judge`)."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 from collections.abc import Callable
 from typing import Any
 
@@ -306,3 +307,82 @@ async def test_related_failure_is_not_cached() -> None:
     ok = True
     assert await client.related_categories("fridge") == ("kitchen",)
     assert client.counters["related_failed"] == 1
+
+
+async def test_an_oversized_answer_is_refused_unread() -> None:
+    sent = 0
+
+    async def body() -> Any:
+        nonlocal sent
+        chunk = b"x" * 65536
+        for _ in range(1000):  # 64 MB if it were read whole
+            sent += len(chunk)
+            yield chunk
+
+    client = _client(lambda request: httpx.Response(200, content=body()))
+    assert await client.analyze_frame(b"png", 320, 240) is None
+    assert client.counters["malformed"] == 1
+    assert sent <= client.params.max_answer_bytes + 2 * 65536
+
+
+@pytest.mark.parametrize(
+    "response",
+    [
+        lambda: httpx.Response(200, content=b"[" * 100_000 + b"]" * 100_000),  # too deep
+        lambda: httpx.Response(200, json=_completion("[" * 100_000 + "]" * 100_000)),
+        lambda: httpx.Response(
+            200, headers={"Content-Encoding": "gzip"}, stream=httpx.ByteStream(b"not gzip")
+        ),
+    ],
+)
+async def test_undecodable_answers_are_malformed_not_raised(
+    response: Callable[[], httpx.Response],
+) -> None:
+    client = _client(lambda request: response())
+    assert await client.analyze_frame(b"png", 320, 240) is None
+    assert client.counters["malformed"] == 1
+
+
+async def test_prompt_nonsense_opens_the_breaker() -> None:
+    calls = 0
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        nonlocal calls
+        calls += 1
+        return httpx.Response(200, json=_completion('{"rooms": [[[['))
+
+    client = _client(handler, retries=0, breaker_failures=3)
+    for _ in range(5):
+        assert await client.analyze_frame(b"png", 320, 240) is None
+    assert client.breaker.state == "open" and calls == 3
+    assert client.counters["breaker_rejected"] == 2
+
+
+class _Records(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
+async def test_the_api_key_is_never_logged() -> None:
+    seen = _Records()
+    loggers = [logging.getLogger(n) for n in ("services.perception.vlm_client", "httpx")]
+    for logger in loggers:
+        logger.addHandler(seen)
+        logger.setLevel(logging.DEBUG)
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        assert request.headers["authorization"] == "Bearer k-3f9a77"
+        raise httpx.ConnectError("refused", request=request)
+
+    client = _client(handler, api_key="k-3f9a77", retries=1)
+    assert await client.analyze_frame(b"png", 320, 240) is None
+    assert client.counters["connection_errors"] == 2
+    assert "k-3f9a77" not in repr(client.params) and "k-3f9a77" not in str(client.params)
+    assert "k-3f9a77" not in client.params.model_dump_json()
+    for logger in loggers:
+        logger.removeHandler(seen)
+    assert seen.records and not any("k-3f9a77" in r.getMessage() for r in seen.records)

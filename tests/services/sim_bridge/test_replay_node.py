@@ -6,9 +6,12 @@ from __future__ import annotations
 import asyncio
 from pathlib import Path
 
-from common import keys
+import pytest
+
+from common import codec, keys
 from common.bus.memory import InMemoryNetwork
 from common.bus.runtime import ServiceRuntime
+from common.msgs import Message
 from common.settings import ClockParams, Settings
 from common.world.fixtures import two_room_house
 from services.mapping.node import MappingService
@@ -33,7 +36,8 @@ async def _grids(net: InMemoryNetwork) -> tuple[list[bytes], asyncio.Task[None]]
     return out, asyncio.create_task(collect())
 
 
-async def test_replay_reproduces_the_map(tmp_path: Path) -> None:
+async def test_replay_reproduces_the_map(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level("INFO", logger="services.sim_bridge.node")
     path = tmp_path / "run.mcap"
     net = InMemoryNetwork()
     original, collector = await _grids(net)
@@ -48,6 +52,8 @@ async def test_replay_reproduces_the_map(tmp_path: Path) -> None:
     await asyncio.wait_for(asyncio.gather(*(r.run() for r in runtimes)), 60)
     stop.set()
     await recorder
+    # The outcome is in sim_bridge's log (what a container shows).
+    assert any(r.getMessage().startswith("episode TIMEOUT at 2.0 s") for r in caplog.records)
     collector.cancel()
     recorded_keys = {key for _, key, _ in read_recording(path)}
     assert keys.scan(ROBOT) in recorded_keys and keys.grid(ROBOT) in recorded_keys
@@ -61,4 +67,14 @@ async def test_replay_reproduces_the_map(tmp_path: Path) -> None:
     await asyncio.wait_for(consumer, 30)
     collector2.cancel()
     assert count > 0
-    assert replayed == original and len(original) == 21
+    assert _without_publisher(replayed) == _without_publisher(original) and len(original) == 21
+
+
+def _without_publisher(payloads: list[bytes]) -> list[Message]:
+    """The messages with the publishing session's random id blanked."""
+    out = []
+    for payload in payloads:
+        msg = codec.decode_any(payload)
+        header = msg.header.model_copy(update={"publisher": ""})  # type: ignore[attr-defined]
+        out.append(msg.model_copy(update={"header": header}))
+    return out
