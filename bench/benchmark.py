@@ -121,6 +121,9 @@ class EpisodeSpec:
     def key(self) -> str:
         """A stable name for the episode (its picture, its row)."""
         house = Path(self.house).stem if self.house.endswith(".json") else self.house
+        seed = dict(self.env).get("COEXPLORE_WORLD__HOUSE_SEED")
+        if seed is not None and not self.house.endswith(".json"):
+            house = f"{house}_{seed}"  # generated houses differ by their seed
         return (
             (f"{self.method}-{self.family}-{house}-i{self.instantiation}-s{self.start_index}")
             .replace("/", "_")

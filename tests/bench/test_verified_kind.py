@@ -27,3 +27,23 @@ def test_every_row_is_a_strategy_and_turns_off_one_mechanism() -> None:
         others = [m for m in VERIFIED_MECHANISMS if m != mechanism]
         assert all(getattr(settings.verification, m) for m in others)
     assert "coexplore_verified" in table1_kind().methods
+
+
+def test_episodes_of_two_generated_houses_have_their_own_names() -> None:
+    from bench.benchmark import EpisodeSpec
+
+    def spec(seed: str) -> EpisodeSpec:
+        return EpisodeSpec(
+            method="coexplore",
+            strategy="coexplore",
+            family="search",
+            mission="missions/family_search.yaml",
+            house="generated",
+            placeholders=(("a", "fridge"),),
+            start=(0.0, 0.0, 0.0),
+            seed=1,
+            env=(("COEXPLORE_WORLD__HOUSE_SEED", seed),),
+        )
+
+    assert spec("1").key != spec("2").key  # (their pictures would overwrite each other)
+    assert "generated_2" in spec("2").key
