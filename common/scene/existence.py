@@ -7,7 +7,7 @@ log-odds ℓ = log(P(real) / P(not real)) of a binary Bayes filter, as an occupa
 cell does (Moravec & Elfes 1985), updated once per analysed keyframe:
 
 - **hit**: a detection of its category above the threshold fused into it:
-  ℓ += ``hit_log_odds`` (a new prototype starts at logit(``prior``) + hit);
+  ℓ += ``hit_log_odds`` (a new prototype starts at logit(``first_belief``));
 - **miss**: the camera saw the prototype's position and reported no detection of its
   category at any confidence: ℓ += log(1 - p_d(z)), p_d(z) = ``p_detect_near``
   exp(-max(0, z - ``detect_near_m``) / ``detect_scale_m``), z the z-depth [m] of the
@@ -27,9 +27,9 @@ cell does (Moravec & Elfes 1985), updated once per analysed keyframe:
 ℓ is clipped to ±``log_odds_limit``. A prototype is *confirmed* at belief ≥
 ``confirm_at`` and *retired* below ``retire_below``; a retired prototype takes no more
 detections (a later detection there starts a new prototype) and is kept, flagged, in the
-scene graph. With the defaults a one-off hallucination (belief 0.73) is retired after
-three close looks without a detection; a real object close by is detected with
-probability ~0.7 per look, which raises it again.
+scene graph. With the defaults a one-off hallucination (belief 0.6) is retired after
+four looks from 1.5 m without a detection, and confirmed by one more detection; a real
+object reported on a third of the looks still gains on average (2.0/3 - 0.69 x 2/3).
 
 Pure functions; positions in metres in the map frame, angles in radians.
 """
@@ -57,7 +57,7 @@ def probability(log_odds: float) -> float:
 
 def initial_log_odds(params: VerificationParams) -> float:
     """ℓ of a prototype made by its first detection above the threshold."""
-    return clip(logit(params.prior) + params.hit_log_odds, params)
+    return clip(logit(params.first_belief), params)
 
 
 def clip(log_odds: float, params: VerificationParams) -> float:

@@ -78,7 +78,8 @@ class VerificationParams(BaseModel):
     ``view_min_m``)) (the probability that a real object in view at z-depth d is reported
     above the threshold; near the camera only part of it is in the image). Published VLM
     figures (recall 0.8-0.9 on POPE, about
-    80 % of true detections above 0.65) put p_detect_near near 0.7.
+    80 % of true detections above 0.65, less for objects partly hidden by furniture) put
+    p_detect_near near 0.5.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -99,12 +100,18 @@ class VerificationParams(BaseModel):
     look_again: bool = True
     #: ... and a bounded 2-opt improvement of the greedy order of eq. 10.
     reorder: bool = True
-    #: Prior probability that a first detection above the threshold is a real object,
-    #: before its own evidence (the log-odds start at logit(prior) + hit).
-    prior: float = Field(default=0.4, gt=0, lt=1)
-    #: Log-odds added by one keyframe with a detection above the threshold.
-    hit_log_odds: float = Field(default=1.4, ge=0)
-    p_detect_near: float = Field(default=0.7, ge=0, lt=1)
+    #: The belief of a prototype after its first detection above the threshold (a VLM's
+    #: one-off detections are often hallucinations: the stub's are real ~35-60 % of the
+    #: time, by the confidence) ...
+    first_belief: float = Field(default=0.6, gt=0, lt=1)
+    #: ... and the log-odds each later keyframe with a detection adds: log(p_d / p_fa),
+    #: a hallucination of the same category at the same place again being rare
+    #: (p_fa ~ 0.05 per look), so one more detection confirms.
+    hit_log_odds: float = Field(default=2.0, ge=0)
+    #: p_d near: a VLM reports a real object in full view above the threshold about half
+    #: the time once occlusion by furniture, partial views and low confidences are counted
+    #: (a desk behind its chair); a larger value retires real but shy objects.
+    p_detect_near: float = Field(default=0.5, ge=0, lt=1)
     detect_near_m: float = Field(default=1.5, ge=0)
     detect_scale_m: float = Field(default=4.0, gt=0)
     #: A missed detection counts only this close [m] (z-depth) ...

@@ -61,20 +61,23 @@ def test_a_hallucination_seen_once_is_retired_after_looking_at_its_spot() -> Non
     builder = SceneGraphBuilder(PerceptionParams(), VOCAB, V)
     _fridge_seen(builder, 2.0)
     (fridge,) = builder.prototypes
-    assert builder.belief(fridge) == pytest.approx(
-        existence.probability(existence.logit(V.prior) + V.hit_log_odds)
-    )
+    assert builder.belief(fridge) == pytest.approx(V.first_belief)
+    # looks from 1.5 m, each a full-strength miss, until below the floor
+    expected = math.floor(
+        (existence.logit(V.first_belief) - existence.logit(V.retire_below))
+        / -existence.miss_log_odds(1.5, V)
+    ) + 1
     looks = 0
     while not builder.prototypes[0].retired:
         looks += 1
-        assert looks <= 5, "never retired"
+        assert looks <= 10, "never retired"
         outcome = builder.add_keyframe(
             Pose2D(x_m=0.5, y_m=0.0, yaw_rad=0.0), NOTHING, _depth(4.0), K
         )
         assert outcome.missed == 1
-    assert looks == 3
+    assert looks == expected == 4
     (fridge,) = builder.prototypes
-    assert fridge.misses == 3
+    assert fridge.misses == 4
     msg = builder.to_message(Header(robot_id="r", stamp_s=0.0, seq=0))
     assert msg.objects[0].retired and msg.objects[0].existence < V.retire_below
     # a retired prototype takes no more detections: a new one starts there
