@@ -55,6 +55,9 @@ LOOK_DWELL_S = 2.0
 #: ... and is done after this many planning cycles (2 Hz) within LOOK_ARRIVED_M [m].
 LOOK_CYCLES = 8
 LOOK_ARRIVED_M = 0.35
+#: A look waypoint not done after this many planning cycles (60 s at 2 Hz) gives way to
+#: its target (a viewpoint the robot cannot reach in practice must not hide the target).
+LOOK_GIVE_UP_CYCLES = 120
 #: The 2-opt order must lower the value-weighted latency by this fraction.
 REORDER_GAIN = 0.02
 
@@ -146,6 +149,8 @@ class CoExploreVerified(CoExplore):
         self.looked: set[int] = set()
         self.look_spots: dict[int, tuple[float, float]] = {}
         self.look_cycles: dict[int, int] = {}
+        #: Planning cycles each look waypoint has been offered.
+        self.look_offered: dict[int, int] = {}
 
     def objects(self, inputs: PlanningInputs, settings: Settings) -> tuple[ObjectNode, ...]:
         return tuple(o for o in inputs.objects if not o.retired)
@@ -179,6 +184,11 @@ class CoExploreVerified(CoExplore):
                     self.looked.add(obj.object_id)  # no viewpoint at all: dwell at it
                 return [target]  # (far: none cheap enough yet; asked again next stage)
             self.look_spots[obj.object_id] = spot
+        offered = self.look_offered.get(obj.object_id, 0) + 1
+        self.look_offered[obj.object_id] = offered
+        if offered > LOOK_GIVE_UP_CYCLES:
+            self.looked.add(obj.object_id)  # never got there (unreachable, banned): go on
+            return [target]
         if math.dist(robot, spot) < LOOK_ARRIVED_M:
             self.look_cycles[obj.object_id] = self.look_cycles.get(obj.object_id, 0) + 1
             if self.look_cycles[obj.object_id] > LOOK_CYCLES:

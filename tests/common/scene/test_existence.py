@@ -63,10 +63,13 @@ def test_a_hallucination_seen_once_is_retired_after_looking_at_its_spot() -> Non
     (fridge,) = builder.prototypes
     assert builder.belief(fridge) == pytest.approx(V.first_belief)
     # looks from 1.5 m, each a full-strength miss, until below the floor
-    expected = math.floor(
-        (existence.logit(V.first_belief) - existence.logit(V.retire_below))
-        / -existence.miss_log_odds(1.5, V)
-    ) + 1
+    expected = (
+        math.floor(
+            (existence.logit(V.first_belief) - existence.logit(V.retire_below))
+            / -existence.miss_log_odds(1.5, V)
+        )
+        + 1
+    )
     looks = 0
     while not builder.prototypes[0].retired:
         looks += 1

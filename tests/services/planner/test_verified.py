@@ -133,3 +133,16 @@ def test_at_a_doubted_target_the_robot_steps_back_to_see_it_whole() -> None:
     looks = [w for w in decision.waypoints if w.kind == "look"]
     assert len(looks) == 1
     assert 1.25 <= np.hypot(looks[0].x_m - 2.0, looks[0].y_m - 2.5) <= 2.6
+
+
+def test_a_look_waypoint_never_reached_gives_way_to_its_target() -> None:
+    from services.planner.strategies.verified import LOOK_GIVE_UP_CYCLES
+
+    strategy = CoExploreVerified()
+    objects = (fridge(1, 5.5, 2.5, 0.6),)
+    kinds = [
+        {w.kind for w in decide(strategy, objects).waypoints}
+        for _ in range(LOOK_GIVE_UP_CYCLES + 1)
+    ]
+    assert "look" in kinds[0] and "mission" not in kinds[0]
+    assert "mission" in kinds[-1] and "look" not in kinds[-1]
