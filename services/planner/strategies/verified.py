@@ -58,6 +58,9 @@ LOOK_ARRIVED_M = 0.35
 #: A look waypoint not done after this many planning cycles (60 s at 2 Hz) gives way to
 #: its target (a viewpoint the robot cannot reach in practice must not hide the target).
 LOOK_GIVE_UP_CYCLES = 120
+#: A far target with no viewpoint cheap enough is searched again after this many planning
+#: cycles (5 s at 2 Hz), not at every one (36 spot queries and a Dijkstra each time).
+LOOK_RETRY_CYCLES = 10
 #: The 2-opt order must lower the value-weighted latency by this fraction.
 REORDER_GAIN = 0.02
 
@@ -149,8 +152,10 @@ class CoExploreVerified(CoExplore):
         self.looked: set[int] = set()
         self.look_spots: dict[int, tuple[float, float]] = {}
         self.look_cycles: dict[int, int] = {}
-        #: Planning cycles each look waypoint has been offered.
+        #: Planning cycles each look waypoint has been offered, and those to wait before
+        #: searching again for a viewpoint of a far target that had none cheap enough.
         self.look_offered: dict[int, int] = {}
+        self.look_retry: dict[int, int] = {}
 
     def objects(self, inputs: PlanningInputs, settings: Settings) -> tuple[ObjectNode, ...]:
         return tuple(o for o in inputs.objects if not o.retired)
@@ -178,11 +183,16 @@ class CoExploreVerified(CoExplore):
         near = math.dist(robot, (obj.x_m, obj.y_m)) <= v.look_range_m
         spot = self.look_spots.get(obj.object_id)
         if spot is None:
+            wait = self.look_retry.get(obj.object_id, 0)
+            if wait > 0 and not near:
+                self.look_retry[obj.object_id] = wait - 1
+                return [target]  # none cheap enough lately: not searched every stage
             spot = self._look_spot(obj, target, inputs, geometry, forbidden, settings, near)
             if spot is None:
                 if near:
                     self.looked.add(obj.object_id)  # no viewpoint at all: dwell at it
-                return [target]  # (far: none cheap enough yet; asked again next stage)
+                self.look_retry[obj.object_id] = LOOK_RETRY_CYCLES
+                return [target]
             self.look_spots[obj.object_id] = spot
         offered = self.look_offered.get(obj.object_id, 0) + 1
         self.look_offered[obj.object_id] = offered
