@@ -108,6 +108,7 @@ class PlannerService:
         self.facing: tuple[tuple[float, float], NavGoal] | None = None
         #: The path of the goal being followed [m] (a recovery blocks the way ahead on it).
         self.path_xy_m: np.ndarray = np.zeros((0, 2))
+        self._oracle: Oracle | None = getattr(self.strategy, "oracle", None)
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
@@ -177,7 +178,7 @@ class PlannerService:
         robot_xy = (self.pose.x_m, self.pose.y_m)
         # An oracle strategy knows the house: it plans and navigates on the true map, and
         # it has explored everything it needs only when it has nothing left to do.
-        oracle: Oracle | None = getattr(self.strategy, "oracle", None)
+        oracle = self._oracle
         known = (oracle.cells, oracle.info) if oracle is not None else (cells, self.grid.info)
         geometry = PlanningGeometry(*known, robot_xy, self.settings, self.geometry_cache)
         decision = self.strategy.decide(inputs, geometry, self.settings)
@@ -231,11 +232,14 @@ class PlannerService:
         self.last_detail = "; ".join(notes)
 
     def _face(self, ctx: TickContext, waypoint: Waypoint) -> bool:
-        """With the existence belief's ``belief_values``: at a waypoint with a target to
-        face, turn the camera to it before dwelling (the dwell then verifies the target).
+        """At a waypoint with a target to face, turn the camera to it before dwelling:
+        with the existence belief's ``belief_values`` (the dwell then verifies the
+        target), and for an oracle strategy (it stands at a true object perception has
+        not seen yet, so the camera must look at it for the monitor to credit the visit).
         True when the facing goal went out (this cycle's goal)."""
         v = self.settings.verification
-        if not (self.settings.verified and v.belief_values) or waypoint.face_xy_m is None:
+        faces = (self.settings.verified and v.belief_values) or self._oracle is not None
+        if not faces or waypoint.face_xy_m is None:
             self.facing = None
             return False
         assert self.pose is not None

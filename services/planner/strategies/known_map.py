@@ -22,7 +22,8 @@ scene graph, so the robot cannot be credited for an object perception has not se
 * the visit's waypoint is the spot next to the true object; once perception has an
   instance of that category within MATCH_RADIUS_M of it, the waypoint moves to the spot
   next to that estimate, since it is the estimate the monitor measures r_visit to;
-* until then the robot stands at the true object looking at it; a robot that stands
+* until then the robot stands at the true object, turned to face it (the planner
+  turns the camera to a waypoint's target on arrival); a robot that stands
   still takes no keyframes, so if the monitor has not credited the visit LOOK_AFTER_S
   after its dwell, the robot moves on through the reachable spots around the object
   within r_visit of its footprint, each a new view and a new distance to the estimate,
@@ -179,6 +180,7 @@ class KnownMap:
             first.distance_m,
             f"{target.category}#{target.object_id}",
             first.dwell_s,
+            (target.x_m, target.y_m),  # the camera looks at the true object
         )
         return PlanDecision((waypoint, *decision.waypoints[1:]), forbidden, (*decision.notes, note))
 

@@ -124,3 +124,33 @@ def test_the_oracle_is_the_house_the_simulator_runs() -> None:
     assert [(o.category, o.x_m) for o in oracle.objects] == [
         (o.category, o.x_m) for o in house.objects
     ]
+
+
+def test_at_the_true_object_the_camera_is_turned_to_it() -> None:
+    """Perception must see the object for the monitor to credit the visit: the waypoint
+    names the true object to face, and the planner turns the robot to it on arrival."""
+    from collections import Counter
+
+    from common import keys
+    from common.bus.service import TickContext
+    from common.msgs import NavGoal
+
+    first = step(KnownMap(ORACLE), FIND).next
+    assert first is not None and first.face_xy_m == (FRIDGE.x_m, FRIDGE.y_m)
+    service = node.build(SETTINGS, argparse.Namespace(strategy="known_map", house="two_room"))
+    bearing = math.atan2(FRIDGE.y_m - first.y_m, FRIDGE.x_m - first.x_m)
+    # Arrived with the back to the fridge.
+    service.pose = Pose2D(x_m=first.x_m, y_m=first.y_m, yaw_rad=bearing + math.pi)
+    ctx = TickContext(service.robot, 1, 0.5, 0.5, {}, Counter(), {})
+    assert service._face(ctx, first)
+    (key, goal), *_ = ctx.outbox
+    assert key == keys.nav_goal(service.robot) and isinstance(goal, NavGoal)
+    assert goal.turn_rad is not None and abs(abs(goal.turn_rad) - math.pi) < 1e-6
+    # Facing it already: nothing to turn.
+    service.facing = None
+    service.pose = Pose2D(x_m=first.x_m, y_m=first.y_m, yaw_rad=bearing)
+    assert not service._face(TickContext(service.robot, 2, 1.0, 0.5, {}, Counter(), {}), first)
+    # The paper's strategy does not turn to its targets.
+    paper = node.build(SETTINGS, argparse.Namespace(strategy="coexplore", house="two_room"))
+    paper.pose = Pose2D(x_m=first.x_m, y_m=first.y_m, yaw_rad=bearing + math.pi)
+    assert not paper._face(TickContext(paper.robot, 1, 0.5, 0.5, {}, Counter(), {}), first)
