@@ -71,8 +71,14 @@ class PlannerParams(BaseModel):
     #: follower cuts corners) ...
     clearance_margin_m: float = 0.12
     #: ... and at least this much [m] through narrow passages: a 0.18 m robot then passes
-    #: the gaps the houses' 0.2 m agent walks (0.4 m).
-    min_clearance_margin_m: float = 0.02
+    #: the gaps the houses' 0.2 m agent walks (0.4 m, 8 cells of 5 cm). A cell is blocked
+    #: when its centre lies within the inflation radius of an occupied cell's centre,
+    #: boundary included, so along the grid's axes the radius is in effect rounded up to
+    #: the next whole cell: 0.19 m keeps 0.20 m from the nearest occupied cell's centre
+    #: and leaves two cells of an 8-cell gap navigable, where 0.20 m (0.25 m in effect)
+    #: closed it. The lidar marks a cell occupied when a beam ends anywhere in it, so a
+    #: mapped obstacle is up to a cell wider than the true one on each side.
+    min_clearance_margin_m: float = 0.01
     supervisor: SupervisorParams = SupervisorParams()
 
 
