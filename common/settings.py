@@ -47,6 +47,14 @@ class SupervisorParams(BaseModel):
     frontier_look_rad: float = Field(default=2 * math.pi, ge=0.0, le=4 * math.pi)
     #: ... unless it looked around within this distance [m] already.
     frontier_look_spacing_m: float = Field(default=1.5, ge=0.0)
+    #: Dithering: the chosen goal jumping this many times [count] (by more than 1 m each
+    #: time) within ``dither_window_s`` [s] ...
+    dither_switches: int = Field(default=4, ge=2)
+    dither_window_s: float = Field(default=10.0, gt=0.0)
+    #: ... commits the planner to the goal it holds then for up to this long [s] (while
+    #: that waypoint stays in the plan and reachable), instead of re-choosing every cycle
+    #: (0: never commit).
+    commit_s: float = Field(default=30.0, ge=0.0)
 
 
 class PlannerParams(BaseModel):

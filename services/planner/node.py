@@ -37,7 +37,7 @@ from common.msgs import (
 from common.settings import Settings
 from common.world.load import episode_house
 from services.planner.geometry import GeometryCache, PlanningGeometry
-from services.planner.strategies.base import Strategy, Waypoint
+from services.planner.strategies.base import Circle, Strategy, Waypoint
 from services.planner.strategies.coexplore import CoExplore
 from services.planner.strategies.frontier_then_target import FrontierThenTarget
 from services.planner.strategies.fuel import FuelP
@@ -204,7 +204,14 @@ class PlannerService:
             return
         chosen: tuple[Waypoint, np.ndarray] | None = None
         avoid = (*decision.forbidden, *sup.blocked_discs(now))
-        for waypoint in decision.waypoints:
+        committed = sup.commitment(robot_xy, now)
+        if committed is not None:
+            chosen = self._committed_waypoint(decision.waypoints, committed, geometry, avoid)
+            if chosen is None:
+                sup.committed = None  # the waypoint left the plan or cannot be reached
+            else:
+                ctx.counters["committed_cycles"] += 1
+        for waypoint in () if chosen is not None else decision.waypoints:
             if sup.is_banned(waypoint.x_m, waypoint.y_m, now):
                 ctx.counters["banned_waypoints"] += 1
                 continue
@@ -214,6 +221,7 @@ class PlannerService:
                 break
             ctx.counters["unreachable_waypoints"] += 1
         goal_xy = (chosen[0].x_m, chosen[0].y_m) if chosen else None
+        sup.note_goal(goal_xy, now)
         dwell = chosen[0].dwell_s if chosen else 0.0
         dfa_state = mission.state if mission is not None else None
         if sup.watch(robot_xy, now, dfa_state, goal_xy, dwell):
@@ -230,6 +238,21 @@ class PlannerService:
         else:
             self._publish_goal(ctx, None, stop=True)
         self.last_detail = "; ".join(notes)
+
+    @staticmethod
+    def _committed_waypoint(
+        waypoints: Sequence[Waypoint],
+        goal_xy: tuple[float, float],
+        geometry: PlanningGeometry,
+        avoid: Sequence[Circle],
+    ) -> tuple[Waypoint, np.ndarray] | None:
+        """The plan's waypoint at the committed goal (within SAME_GOAL_M) with its path,
+        if it is still planned and reachable."""
+        for waypoint in waypoints:
+            if math.dist((waypoint.x_m, waypoint.y_m), goal_xy) <= SAME_GOAL_M:
+                path = geometry.path_to(waypoint.x_m, waypoint.y_m, avoid)
+                return None if path is None else (waypoint, path)
+        return None
 
     def _face(self, ctx: TickContext, waypoint: Waypoint) -> bool:
         """At a waypoint with a target to face, turn the camera to it before dwelling:

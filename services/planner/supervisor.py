@@ -24,6 +24,13 @@ behaviour tree would:
   ``frontier_look_spacing_m``: with a 110° lidar, what lies beside a frontier is
   otherwise never seen, and the frontier is then used up (the paper's exploration ends
   when no frontier remains).
+- **Stop dithering.** Re-solving eq. 10 at 2 Hz can alternate between two goals far
+  apart whose order flips as the map changes (frontiers on both sides of the robot), so
+  the robot walks back and forth and makes no progress. When the chosen goal has moved
+  by more than ``DITHER_JUMP_M`` ``dither_switches`` times within ``dither_window_s``
+  (walking back and forth can count as moving, so this does not wait for the watchdog),
+  the planner *commits* to the goal it holds then: it keeps that waypoint while it stays
+  in the plan and reachable, until reached or for ``commit_s``.
 - **Give up for a reason.** After ``max_recoveries`` recoveries with no progress in
   between, the planner reports that it gave up (the plan says why; the mission service
   declares the mission infeasible with that reason).
@@ -38,6 +45,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from common.settings import SupervisorParams
+
+#: A new goal farther than this [m] from the last one is a jump (dithering counts them).
+DITHER_JUMP_M = 1.0
+#: The robot has reached a committed goal within this distance [m].
+AT_GOAL_M = 0.45
 
 
 @dataclass
@@ -65,6 +77,11 @@ class Supervisor:
     recovering_until_s: float = -1.0
     #: Where the robot has turned in place [m].
     looked_at: list[tuple[float, float]] = field(default_factory=list)
+    #: The last goal chosen and the times [s] it jumped to another since progress.
+    last_goal_xy: tuple[float, float] | None = None
+    goal_jumps_s: list[float] = field(default_factory=list)
+    #: The committed goal (x, y, until [s]), when dithering was seen.
+    committed: tuple[float, float, float] | None = None
 
     def looking_around(self, yaw_rad: float, now_s: float) -> bool:
         """Whether the start-up look-around is still going on (call once per cycle)."""
@@ -146,6 +163,32 @@ class Supervisor:
             return False
         self.anchor_s = now_s  # give the recovery its own allowance
         return True
+
+    def note_goal(self, goal_xy: tuple[float, float] | None, now_s: float) -> None:
+        """Record this cycle's chosen goal; commit to it when the goals dither (see the
+        module docstring)."""
+        p = self.params
+        if goal_xy is None:
+            return
+        last = self.last_goal_xy
+        self.last_goal_xy = goal_xy
+        if last is None or math.dist(last, goal_xy) <= DITHER_JUMP_M:
+            return
+        self.goal_jumps_s = [t for t in self.goal_jumps_s if t > now_s - p.dither_window_s]
+        self.goal_jumps_s.append(now_s)
+        if p.commit_s > 0.0 and len(self.goal_jumps_s) >= p.dither_switches:
+            self.committed = (goal_xy[0], goal_xy[1], now_s + p.commit_s)
+            self.goal_jumps_s = []
+
+    def commitment(self, xy: tuple[float, float], now_s: float) -> tuple[float, float] | None:
+        """The goal the planner is committed to now, if any (ended when reached or due)."""
+        c = self.committed
+        if c is None:
+            return None
+        if now_s >= c[2] or math.dist(xy, (c[0], c[1])) <= AT_GOAL_M:
+            self.committed = None
+            return None
+        return (c[0], c[1])
 
     def look_at_frontier(
         self, xy: tuple[float, float], frontier_goal: tuple[float, float] | None

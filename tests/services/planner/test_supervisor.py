@@ -78,3 +78,34 @@ def test_a_recovery_blocks_the_way_ahead_on_the_path_for_a_while() -> None:
     assert sup.block_ahead((0.0, 0.0), [(0.0, 0.0), (0.1, 0.0)], 20.0) is None
     off = Supervisor(SupervisorParams(blocked_radius_m=0.0))
     assert off.block_ahead((0.0, 0.0), path, 0.0) is None
+
+
+def test_goals_alternating_far_apart_commit_the_planner_to_one() -> None:
+    sup = Supervisor(SupervisorParams(dither_switches=4, dither_window_s=10.0, commit_s=30.0))
+    a, b = (12.6, 8.4), (6.5, 6.3)  # two frontiers on either side of the robot
+    robot = (9.5, 8.0)
+    t = 0.0
+    for goal in (a, b, a, b):
+        sup.note_goal(goal, t)
+        assert sup.commitment(robot, t) is None
+        t += 0.5
+    sup.note_goal(a, t)  # the fourth jump
+    assert sup.commitment(robot, t) == a
+    assert sup.commitment(robot, t + 29.0) == a
+    assert sup.commitment(robot, t + 30.0) is None  # for commit_s at most
+    sup.committed = (a[0], a[1], 100.0)
+    assert sup.commitment((12.5, 8.3), t) is None  # ... or until reached
+
+
+def test_goals_that_change_now_and_then_are_not_dithering() -> None:
+    sup = Supervisor(SupervisorParams(dither_switches=4, dither_window_s=10.0))
+    t = 0.0
+    for i in range(12):  # a new goal every 4 s (each reached, the next one chosen)
+        sup.note_goal((2.0 * i, 0.0), t)
+        sup.note_goal((2.0 * i + 0.2, 0.0), t + 2.0)  # the same goal, moved a little
+        t += 4.0
+    assert sup.committed is None
+    off = Supervisor(SupervisorParams(commit_s=0.0))
+    for i in range(8):
+        off.note_goal(((12.6, 8.4), (6.5, 6.3))[i % 2], 0.5 * i)
+    assert off.committed is None  # committing switched off
