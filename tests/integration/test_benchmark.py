@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from bench.benchmark import (
@@ -22,10 +23,28 @@ from bench.benchmark import (
     plan_episodes,
     run_spec,
 )
+from common.polygon import polygon_distances
 from common.world.load import load_house
 
 REPO = Path(__file__).resolve().parents[2]
 DEV = REPO.parent / "shared" / "data" / "procthor" / "dev"
+
+
+@pytest.mark.skipif(not DEV.is_dir(), reason="the development houses are not beside the project")
+def test_an_object_near_only_through_a_wall_is_not_reachable() -> None:
+    """Dev house_12's microwave stands at the back of a kitchen counter against the
+    bathroom wall: the only spots within r_visit of it are in the bathroom, through the
+    wall. No mission is drawn on it; its fridge, in the open, stays."""
+    house = load_house(str(DEV / "house_12.json"))
+    true_map = TrueMap(house)
+    start = (house.start.x_m, house.start.y_m)
+    reachable = true_map.reachable_categories(start)
+    assert "microwave" not in reachable
+    assert {"fridge", "bed", "sofa"} <= reachable
+    microwave = next(o for o in house.objects if o.category == "microwave")
+    bathroom_side = np.array([[10.2, 10.3]])  # 0.72 m from its footprint
+    assert polygon_distances(bathroom_side, microwave.footprint)[0] < 0.75
+    assert not true_map.near_mask(["microwave"], 0.75)[house.cell_of(10.2, 10.3)]
 
 
 @pytest.mark.skipif(not DEV.is_dir(), reason="the development houses are not beside the project")
