@@ -14,6 +14,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import numpy.typing as npt
+
+#: Distances within this relative band of a radius are measured again with ``math.hypot``
+#: (numpy's hypot may differ from it in the last bit): counts equal the scalar loop's.
+_GUARD = 1e-9
 
 
 @dataclass(frozen=True)
@@ -33,15 +41,42 @@ class RoomCluster:
     room_type: str
     samples: tuple[RoomSample, ...]
 
-    @property
+    @cached_property
     def centre(self) -> tuple[float, float]:
         n = len(self.samples)
         return (sum(s.x_m for s in self.samples) / n, sum(s.y_m for s in self.samples) / n)
 
-    @property
+    @cached_property
     def extent_m(self) -> float:
         cx, cy = self.centre
         return max(math.hypot(s.x_m - cx, s.y_m - cy) for s in self.samples)
+
+    @cached_property
+    def _xy(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        xs = np.array([s.x_m for s in self.samples], dtype=np.float64)
+        ys = np.array([s.y_m for s in self.samples], dtype=np.float64)
+        return xs, ys
+
+    @cached_property
+    def _bounds(self) -> tuple[float, float, float, float]:
+        xs, ys = self._xy
+        return float(xs.min()), float(xs.max()), float(ys.min()), float(ys.max())
+
+    def count_within(self, x_m: float, y_m: float, radius_m: float) -> int:
+        """Samples with ``math.hypot(s.x_m - x_m, s.y_m - y_m) <= radius_m`` (exactly
+        that count, computed over arrays)."""
+        x0, x1, y0, y1 = self._bounds
+        slack = radius_m * (1.0 + _GUARD) + _GUARD
+        if x_m < x0 - slack or x_m > x1 + slack or y_m < y0 - slack or y_m > y1 + slack:
+            return 0  # every sample is farther than the radius along one axis
+        xs, ys = self._xy
+        dx, dy = xs - x_m, ys - y_m
+        d = np.hypot(dx, dy)
+        band = _GUARD * max(1.0, radius_m)
+        count = int(np.count_nonzero(d < radius_m - band))
+        for i in np.nonzero(np.abs(d - radius_m) <= band)[0]:
+            count += math.hypot(float(dx[i]), float(dy[i])) <= radius_m
+        return count
 
 
 def _distance_to(cluster: RoomCluster, x_m: float, y_m: float) -> float:
@@ -100,7 +135,7 @@ def room_of(rooms: Sequence[RoomCluster], x_m: float, y_m: float, radius_m: floa
     best: tuple[int, float, int] | None = None
     best_id: int | None = None
     for room in rooms:
-        count = sum(1 for s in room.samples if math.hypot(s.x_m - x_m, s.y_m - y_m) <= radius_m)
+        count = room.count_within(x_m, y_m, radius_m)
         if count == 0:
             continue
         key = (-count, _distance_to(room, x_m, y_m), room.room_id)

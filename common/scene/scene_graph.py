@@ -13,7 +13,6 @@ position without one; prototypes below the floor are retired. No I/O: the node f
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
 
@@ -69,6 +68,8 @@ class SceneGraphBuilder:
         self.revision = 0
         self._next_object_id = 0
         self._next_room_id = 0
+        #: The published rooms of the room layer they were chosen from.
+        self._published: tuple[tuple[RoomCluster, ...], tuple[RoomCluster, ...]] | None = None
         #: The wire nodes of the layers they were made from (immutable tuples).
         self._nodes: (
             tuple[
@@ -223,28 +224,38 @@ class SceneGraphBuilder:
 
     def _assign_rooms(self) -> None:
         rooms = self.published_rooms()
-        self.prototypes = tuple(
-            replace(o, room_id=room_of(rooms, o.x_m, o.y_m, self.params.object_room_radius_m))
-            for o in self.prototypes
-        )
+        radius = self.params.object_room_radius_m
+        out: list[Prototype] = []
+        changed = False
+        for o in self.prototypes:
+            room_id = room_of(rooms, o.x_m, o.y_m, radius)
+            if room_id != o.room_id:
+                o = replace(o, room_id=room_id)
+                changed = True
+            out.append(o)
+        if changed:  # else the same tuple: the wire nodes made from it stay valid
+            self.prototypes = tuple(out)
 
     def published_rooms(self) -> tuple[RoomCluster, ...]:
         """The rooms believed: at least ``min_room_keyframes`` samples, and at least
         ``min_room_share`` of all samples within the cluster radius of their centre (a
         room type the VLM gave a few frames amid another room's is a confusion)."""
+        cached = self._published
+        if cached is not None and cached[0] is self.rooms:
+            return cached[1]
         p = self.params
-        samples = [s for r in self.rooms for s in r.samples]
+        radius = p.room_cluster_radius_m
         out: list[RoomCluster] = []
         for room in self.rooms:
             if len(room.samples) < p.min_room_keyframes:
                 continue
             cx, cy = room.centre
-            near = sum(
-                1 for s in samples if math.hypot(s.x_m - cx, s.y_m - cy) <= p.room_cluster_radius_m
-            )
+            near = sum(other.count_within(cx, cy, radius) for other in self.rooms)
             if len(room.samples) >= p.min_room_share * near:
                 out.append(room)
-        return tuple(out)
+        published = tuple(out)
+        self._published = (self.rooms, published)
+        return published
 
     def to_message(self, header: Header) -> SceneGraph:
         """The graph as a wire message (its nodes rebuilt only when the layers changed)."""

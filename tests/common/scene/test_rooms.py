@@ -59,3 +59,23 @@ def test_object_goes_to_room_with_most_samples_nearby() -> None:
     assert room_of(rooms, 0.0, 0.0, 2.5) == 1  # 2 kitchen vs 3 living-room samples in range
     assert room_of(rooms, -1.0, 0.0, 2.5) == 0  # only kitchen samples in range
     assert room_of(rooms, 50.0, 0.0, 2.5) is None
+
+
+def test_count_within_is_the_scalar_count_also_on_the_radius() -> None:
+    import math
+    import random
+
+    rng = random.Random(4)
+    samples = tuple(
+        RoomSample("kitchen", rng.uniform(-4, 4), rng.uniform(-4, 4)) for _ in range(300)
+    )
+    room = RoomCluster(0, "kitchen", samples)
+    # Points at random, and points exactly 2.5 m (as math.hypot measures) from a sample.
+    points = [(rng.uniform(-9, 9), rng.uniform(-9, 9)) for _ in range(200)]
+    for s in samples[:50]:
+        a = rng.uniform(0, 2 * math.pi)
+        points.append((s.x_m + 2.5 * math.cos(a), s.y_m + 2.5 * math.sin(a)))
+    for radius in (2.5, 3.0):
+        for x, y in points:
+            expected = sum(1 for s in samples if math.hypot(s.x_m - x, s.y_m - y) <= radius)
+            assert room.count_within(x, y, radius) == expected
