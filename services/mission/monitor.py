@@ -58,6 +58,8 @@ from common.world.judge import normalise_category
 MonitorStatus = Literal["running", "accepted", "violated", "infeasible"]
 #: Slack on dwell comparisons [s]: 50 steps of 0.1 s add up to 4.999999999999998 s.
 _DWELL_EPS_S = 1e-6
+#: Relative and absolute margin [m] of the bounding-box test of ``SceneObject.within``.
+_BOUND_GUARD = 1e-9
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,23 @@ class SceneObject:
             point = np.array([[x_m, y_m]], dtype=np.float64)
             return float(polygon_distances(point, self.footprint)[0])
         return math.hypot(self.x_m - x_m, self.y_m - y_m)
+
+    def within(self, x_m: float, y_m: float, radius_m: float) -> bool:
+        """``distance_to(x_m, y_m) <= radius_m``, without measuring the footprint when its
+        bounding box is already farther than the radius along an axis (a lower bound of
+        the distance, with a margin far above rounding)."""
+        if self.footprint:
+            xs = [px for px, _ in self.footprint]
+            ys = [py for _, py in self.footprint]
+            slack = radius_m * (1.0 + _BOUND_GUARD) + _BOUND_GUARD
+            if (
+                x_m < min(xs) - slack
+                or x_m > max(xs) + slack
+                or y_m < min(ys) - slack
+                or y_m > max(ys) + slack
+            ):
+                return False
+        return self.distance_to(x_m, y_m) <= radius_m
 
 
 @dataclass(frozen=True)
@@ -220,7 +239,7 @@ class MissionModel:
             best = near.get(category)
             if best is not None and best.belief >= obj.belief:
                 continue
-            if obj.distance_to(x_m, y_m) <= self.r_visit_m:
+            if obj.within(x_m, y_m, self.r_visit_m):
                 near[category] = obj
         return near
 

@@ -158,3 +158,25 @@ def test_a_dwell_is_credited_after_its_margin_and_a_constraint_at_once() -> None
     assert state.status == "accepted"
     sofa = MissionMonitor.from_spec(spec, MissionParams(dwell_margin_s=1.0))
     assert sofa.step(0.0, 0.0, [("sofa", 0.2, 0.0)], 0.1, 0.0).status == "violated"
+
+
+def test_within_is_the_distance_test() -> None:
+    import math
+    import random
+
+    rng = random.Random(7)
+    for _ in range(200):
+        cx, cy = rng.uniform(-3, 3), rng.uniform(-3, 3)
+        n = rng.choice((1, 2, 4, 6))
+        footprint = tuple(
+            (
+                cx + rng.uniform(0.2, 1.0) * math.cos(2 * math.pi * k / n),
+                cy + rng.uniform(0.2, 1.0) * math.sin(2 * math.pi * k / n),
+            )
+            for k in range(n)
+        )
+        obj = SceneObject("bed", cx, cy, footprint)
+        for _ in range(20):
+            x, y = rng.uniform(-5, 5), rng.uniform(-5, 5)
+            radius = obj.distance_to(x, y) if rng.random() < 0.3 else 0.75
+            assert obj.within(x, y, radius) == (obj.distance_to(x, y) <= radius)
