@@ -21,6 +21,7 @@ from __future__ import annotations
 import colorsys
 import math
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -186,6 +187,14 @@ class Camera:
         )
         self._edges = [_edges_of(o.footprint) for o in house.objects]
         self._parts = [_parts_of(o) for o in house.objects]
+        #: Trace and draw each object in one compiled pass (:func:`_object_pass`) when no
+        #: pixels are made: the whole box then its parts, as (edges, first edge per
+        #: polygon, base, top).
+        self._compiled = compiled
+        self._packed = [
+            _pack_polygons([(e, o.base_m, o.top_m), *parts])
+            for e, o, parts in zip(self._edges, house.objects, self._parts, strict=True)
+        ]
         palette = np.concatenate(
             [_CEILING[None, :], self._wall_lut, self._floor_lut, self._object_rgb], axis=0
         )
@@ -352,6 +361,13 @@ class Camera:
         dir_c = np.cos(angles)
         dir_s = np.sin(angles)
         wall_top = self.house.wall_height_m
+        compiled = self._compiled and palette_idx is None
+        if compiled:
+            object_pass = _object_pass_compiled()
+            width = p.width_px
+            out_top, out_bot = np.empty(width), np.empty(width)
+            out_hit = np.zeros(width, dtype=bool)
+            out_span = np.zeros(4, dtype=np.intp)
         for i in candidates:
             obj = objs[int(i)]
             lo, hi = self._span_columns(float(bearing[i]), float(slack[i]), float(dist[i]), int(i))
@@ -364,6 +380,45 @@ class Camera:
                 )
                 if nearest_z >= float(wall_z[lo:hi].max()):
                     continue
+            if compiled:
+                edges, starts, bases, tops = self._packed[int(i)]
+                n_in = object_pass(
+                    x_m,
+                    y_m,
+                    dir_c,
+                    dir_s,
+                    self._col_cos,
+                    self._v,
+                    lo,
+                    hi,
+                    edges,
+                    starts,
+                    bases,
+                    tops,
+                    cam_h,
+                    fy,
+                    cy,
+                    standing,
+                    wall_z,
+                    depth,
+                    object_index,
+                    int(i),
+                    out_top,
+                    out_bot,
+                    out_hit,
+                    out_span,
+                )
+                if n_in < 0:
+                    continue
+                c0, c1 = int(out_span[0]), int(out_span[1])
+                hit = out_hit[c0:c1]
+                top, bot = out_top[c0:c1], out_bot[c0:c1]
+                heights = np.maximum(bot - top, 0.0)[hit]
+                clipped = np.maximum(np.minimum(bot, H) - np.maximum(top, 0.0), 0.0)[hit]
+                v_ratio = float(heights.sum()) / max(float(clipped.sum()), 1e-9)
+                ratio = max(1.0, v_ratio) * self._width_ratio(x_m, y_m, yaw_rad, obj, c1 - c0)
+                full_px[int(i)] = n_in if ratio < 1.0 + 1e-6 else max(n_in, round(n_in * ratio))
+                continue
             box = _box_columns(
                 x_m,
                 y_m,
@@ -546,6 +601,8 @@ class Camera:
     ) -> FrameTruth:
         room = self.house.room_at(x_m, y_m)
         room_type = room.room_type if room is not None else "unknown"
+        if self._compiled:
+            return self._truth_compiled(room_type, object_index, depth, full_px)
         ys, xs = np.nonzero(object_index >= 0)
         if ys.size == 0:
             return FrameTruth(room_type=room_type, instances=())
@@ -574,6 +631,39 @@ class Camera:
                     ),
                     visible_fraction=round(float(count) / float(full), 4),
                     distance_m=round(distance, 4),
+                )
+            )
+        instances.sort(key=lambda inst: inst.distance_m)
+        return FrameTruth(room_type=room_type, instances=tuple(instances))
+
+    def _truth_compiled(
+        self,
+        room_type: str,
+        object_index: npt.NDArray[np.int32],
+        depth: F64Array,
+        full_px: dict[int, int],
+    ) -> FrameTruth:
+        """:meth:`_truth` from per-object sums of one compiled pass over the image (the
+        same counts, boxes and nearest ranges: minima and counts do not depend on the
+        order they are taken in)."""
+        n = max(1, len(self.house.objects))
+        count = np.zeros(n, dtype=np.intp)
+        box = np.zeros((n, 4), dtype=np.intp)
+        nearest = np.full(n, np.inf)
+        _truth_pass_compiled()(object_index, depth, self._col_cos, count, box, nearest)
+        instances = []
+        for obj_i in np.flatnonzero(count):
+            obj = self.house.objects[int(obj_i)]
+            seen = int(count[obj_i])
+            full = max(full_px.get(int(obj_i), seen), seen)
+            x0, y0, x1, y1 = (int(b) for b in box[obj_i])
+            instances.append(
+                VisibleInstance(
+                    instance_id=obj.instance_id,
+                    category=obj.category,
+                    box_px=(x0, y0, x1 + 1, y1 + 1),
+                    visible_fraction=round(float(seen) / float(full), 4),
+                    distance_m=round(float(nearest[obj_i]), 4),
                 )
             )
         instances.sort(key=lambda inst: inst.distance_m)
@@ -726,6 +816,19 @@ def _parts_of(obj: WorldObject) -> list[tuple[F64Array, float, float]]:
     ]
 
 
+def _pack_polygons(
+    polygons: list[tuple[F64Array, float, float]],
+) -> tuple[F64Array, npt.NDArray[np.intp], F64Array, F64Array]:
+    """Boxes (edges, base, top) as one edge array, the first edge of each box (and the
+    end), and the bases and tops (the arguments of :func:`_object_pass`)."""
+    edges = np.ascontiguousarray(np.concatenate([e for e, _, _ in polygons], axis=0))
+    sizes = [e.shape[0] for e, _, _ in polygons]
+    starts = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
+    bases = np.array([b for _, b, _ in polygons], dtype=np.float64)
+    tops = np.array([t for _, _, t in polygons], dtype=np.float64)
+    return edges, starts, bases, tops
+
+
 def _edges_of(footprint: tuple[tuple[float, float], ...]) -> F64Array:
     """(E, 4) edges (ax, ay, bx, by) of a convex polygon, counter-clockwise."""
     pts = list(footprint)
@@ -758,3 +861,193 @@ def _ray_polygon(
     outside = ((np.abs(den) <= 1e-12) & (num[:, None] < 0)).any(axis=0)
     t_out = np.where(outside, -np.inf, t_out)
     return t_in, t_out
+
+
+def _object_pass(
+    x_m: float,
+    y_m: float,
+    dir_c: F64Array,
+    dir_s: F64Array,
+    col_cos: F64Array,
+    v: F64Array,
+    lo: int,
+    hi: int,
+    edges: F64Array,
+    start: npt.NDArray[np.intp],
+    base: F64Array,
+    top: F64Array,
+    cam_h: float,
+    fy: float,
+    cy: float,
+    standing: bool,
+    wall_z: F64Array,
+    depth: F64Array,
+    object_index: npt.NDArray[np.int32],
+    index: int,
+    out_top: F64Array,
+    out_bot: F64Array,
+    out_hit: npt.NDArray[np.bool_],
+    out_span: npt.NDArray[np.intp],
+) -> int:
+    """One object of :meth:`Camera._draw_objects` in scalar loops, with the arithmetic
+    of :func:`_box_columns`, :func:`_ray_polygon` and :meth:`Camera._draw_part`, operation
+    for operation (compiled by numba; depth and object index only, no pixels).
+
+    Polygon 0 of ``edges`` (rows ``start[k]:start[k + 1]``, from ``base[k]`` to
+    ``top[k]``) is the whole box, traced in columns lo:hi; the others are the parts,
+    drawn in the whole box's columns and rows. Returns the silhouette's pixel count in
+    view, or -1 when the object is skipped (no column hits it, the wall hides it, no
+    row). The whole box's columns c0:c1 and rows r0:r1 go to ``out_span``, its rows of
+    top and bottom and its hit columns to ``out_top``, ``out_bot``, ``out_hit`` (at
+    c0:c1)."""
+    n_rows = depth.shape[0]
+    t_in = np.empty(hi - lo)
+    t_out = np.empty(hi - lo)
+    c0 = c1 = r0 = r1 = 0
+    union = np.zeros((0, 0), dtype=np.bool_)
+    for k in range(base.shape[0]):
+        clo, chi = (lo, hi) if k == 0 else (c0, c1)
+        # Entry and exit distances of the column rays (Cyrus-Beck, _ray_polygon).
+        for j in range(clo, chi):
+            dc, ds = dir_c[j], dir_s[j]
+            tin = -np.inf
+            tout = np.inf
+            outside = False
+            for e in range(start[k], start[k + 1]):
+                nx = edges[e, 3] - edges[e, 1]
+                ny = edges[e, 0] - edges[e, 2]
+                num = nx * (edges[e, 0] - x_m) + ny * (edges[e, 1] - y_m)
+                den = nx * dc + ny * ds
+                if den < -1e-12:
+                    tin = max(tin, num / den)
+                elif den > 1e-12:
+                    tout = min(tout, num / den)
+                elif abs(den) <= 1e-12 and num < 0:
+                    outside = True  # parallel to the edge and outside it: a miss
+            t_in[j - clo] = tin
+            t_out[j - clo] = -np.inf if outside else tout
+        k_top = fy * (top[k] - cam_h)
+        k_base = fy * (base[k] - cam_h)
+        if k == 0:
+            a = b = -1
+            for j in range(chi - clo):
+                if t_out[j] > _NEAR_M and t_in[j] <= t_out[j]:
+                    if a < 0:
+                        a = j
+                    b = j + 1
+            if a < 0:
+                return -1
+            c0, c1 = lo + a, lo + b
+            hidden = True
+            top_min = np.inf
+            bot_max = -np.inf
+            for j in range(c0, c1):
+                tin, tout = t_in[j - lo], t_out[j - lo]
+                hit = tout > _NEAR_M and tin <= tout
+                cc = col_cos[j]
+                t0 = max(tin, _NEAR_M)
+                t1 = max(tout, t0)
+                z0, z1 = t0 * cc, t1 * cc
+                top_front = cy - k_top / z0
+                bot_front = cy - k_base / z0
+                row_top = min(top_front, cy - k_top / z1)
+                row_bot = max(bot_front, cy - k_base / z1)
+                out_top[j], out_bot[j], out_hit[j] = row_top, row_bot, hit
+                if hit:
+                    if not z0 >= wall_z[j]:
+                        hidden = False
+                    top_min = min(top_min, row_top)
+                    bot_max = max(bot_max, row_bot)
+            if standing and hidden:
+                return -1
+            r0 = int(min(max(np.floor(top_min - 0.5), 0.0), float(n_rows)))
+            r1 = int(min(max(np.ceil(bot_max + 0.5), 0.0), float(n_rows)))
+            out_span[0], out_span[1], out_span[2], out_span[3] = c0, c1, r0, r1
+            if r1 <= r0:
+                return -1
+            union = np.zeros((r1 - r0, c1 - c0), dtype=np.bool_)
+            continue
+        # A part (_draw_part): its front face, or its top or bottom plane where it shows.
+        k_top_plane = fy * (cam_h - top[k])
+        k_bot_plane = fy * (base[k] - cam_h)
+        for j in range(c0, c1):
+            tin, tout = t_in[j - c0], t_out[j - c0]
+            if not (tout > _NEAR_M and tin <= tout):
+                continue
+            cc = col_cos[j]
+            t0 = max(tin, _NEAR_M)
+            t1 = max(tout, t0)
+            z0, z1 = t0 * cc, t1 * cc
+            top_front = cy - k_top / z0
+            bot_front = cy - k_base / z0
+            row_top = min(top_front, cy - k_top / z1)
+            row_bot = max(bot_front, cy - k_base / z1)
+            for r in range(r0, r1):
+                vv = v[r]
+                if not (vv >= row_top and vv < row_bot):
+                    continue
+                union[r - r0, j - c0] = True
+                z = z0
+                if top[k] < cam_h and vv < top_front:
+                    z = min(max(k_top_plane / (vv - cy), z0), z1)
+                if base[k] > cam_h and vv >= bot_front:
+                    z = min(max(k_bot_plane / (cy - vv), z0), z1)
+                if z < depth[r, j]:
+                    depth[r, j] = z
+                    object_index[r, j] = index
+    n_in = 0
+    for r in range(r1 - r0):
+        for j in range(c1 - c0):
+            n_in += union[r, j]
+    return n_in
+
+
+@lru_cache(maxsize=1)
+def _object_pass_compiled() -> Callable[..., int]:
+    """:func:`_object_pass` compiled by numba (on first use, cached on disk)."""
+    import numba
+
+    compiled: Callable[..., int] = numba.njit(cache=True, nogil=True, error_model="numpy")(
+        _object_pass
+    )
+    return compiled
+
+
+def _truth_pass(
+    object_index: npt.NDArray[np.int32],
+    depth: F64Array,
+    col_cos: F64Array,
+    count: npt.NDArray[np.intp],
+    box: npt.NDArray[np.intp],
+    nearest: F64Array,
+) -> None:
+    """Per object index: its pixels (``count``), their box (min column, min row, max
+    column, max row) and the least planar range depth / column cosine (``nearest``)."""
+    rows, cols = object_index.shape
+    for r in range(rows):
+        for c in range(cols):
+            i = object_index[r, c]
+            if i < 0:
+                continue
+            if count[i] == 0:
+                box[i, 0] = box[i, 2] = c
+                box[i, 1] = box[i, 3] = r
+            else:
+                box[i, 0] = min(box[i, 0], c)
+                box[i, 2] = max(box[i, 2], c)
+                box[i, 3] = r  # rows come in order
+            count[i] += 1
+            distance = depth[r, c] / col_cos[c]
+            if distance < nearest[i]:
+                nearest[i] = distance
+
+
+@lru_cache(maxsize=1)
+def _truth_pass_compiled() -> Callable[..., None]:
+    """:func:`_truth_pass` compiled by numba (on first use, cached on disk)."""
+    import numba
+
+    compiled: Callable[..., None] = numba.njit(cache=True, nogil=True, error_model="numpy")(
+        _truth_pass
+    )
+    return compiled
