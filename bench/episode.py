@@ -19,8 +19,9 @@ Two paths give the same episode (the same trajectory digest, the same VLM answer
   exists; what does not change between episodes (the stub's room prior and the house
   vocabulary) is loaded once per process; the in-memory bus hands receivers the
   publisher's (immutable) message with its bytes, so they need not decode them; lidar and
-  camera rays are marched by the compiled caster (the same hits). A real VLM always gets
-  rendered frames.
+  camera rays are marched by the compiled caster (the same hits), the camera traces its
+  objects and the mapping service marks its scans in compiled loops (the same pixels and
+  cells). A real VLM always gets rendered frames.
 """
 
 from __future__ import annotations
@@ -187,6 +188,7 @@ async def run_episode(
         in_process_stub = fast and "vlm_stub" in specs and env["COEXPLORE_VLM_URL"] == stub_url
         if fast:
             env["COEXPLORE_WORLD__RAYCAST"] = "compiled"
+            env["COEXPLORE_GRID__COMPILED_SCANS"] = "true"
         if in_process_stub:
             env["COEXPLORE_WORLD__CAMERA__PIXELS"] = "false"
         net = network or InMemoryNetwork(share_messages=fast)

@@ -19,7 +19,9 @@ receiver can follow growth. On the wire a grid is a :class:`GridSnapshot` or a
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
@@ -286,11 +288,6 @@ class OccupancyGrid:
         # Ragged samples: beam b gets ceil(length_b / step) samples from the robot out.
         step = p.ray_step_cells
         counts = np.ceil(length / step).astype(np.intp)
-        total = int(counts.sum())
-        owner = np.repeat(np.arange(beam.size), counts)
-        starts = np.cumsum(counts) - counts
-        t = (np.arange(total, dtype=np.intp) - np.repeat(starts, counts)).astype(np.float32)
-        t *= np.float32(step)
         # The samples lie in the box of the robot and the beam ends (plus a cell for
         # rounding): mark only that box, not the whole window.
         ex, ey = lx + cos_a * length, ly + sin_a * length
@@ -299,14 +296,15 @@ class OccupancyGrid:
         bx1 = min(wc - 1, math.floor(max(lx, float(ex.max()))) + 1)
         by1 = min(wc - 1, math.floor(max(ly, float(ey.max()))) + 1)
         bw = bx1 - bx0 + 1
-        sx = (np.float32(lx) + cos_a.astype(np.float32)[owner] * t).astype(np.intp)
-        sy = (np.float32(ly) + sin_a.astype(np.float32)[owner] * t).astype(np.intp)
-        flat_seen = (sy - by0) * bw + (sx - bx0)
+        mark = np.zeros((by1 - by0 + 1) * bw, dtype=np.int8)
+        box = (bx0, by0, bw)
+        if not p.compiled_scans or not _mark_samples_compiled()(
+            counts, cos_a.astype(np.float32), sin_a.astype(np.float32), lx, ly, step, box, mark
+        ):
+            mark[:] = 0
+            _mark_samples(counts, cos_a, sin_a, lx, ly, step, box, mark)
         # Hit cells: the end point of each beam that hit something.
         flat_hit = (ey[hit_sel].astype(np.intp) - by0) * bw + (ex[hit_sel].astype(np.intp) - bx0)
-
-        mark = np.zeros((by1 - by0 + 1) * bw, dtype=np.int8)
-        mark[flat_seen] = 1
         mark[flat_hit] = 2
         touched = np.flatnonzero(mark)
         kind = mark[touched]
@@ -475,3 +473,65 @@ def coverage(
     sel = rc[inside]
     known[inside] = cells[sel[:, 0], sel[:, 1]] != UNKNOWN
     return float(np.count_nonzero(known)) / float(rr.size)
+
+
+def _mark_samples(
+    counts: npt.NDArray[np.intp],
+    cos_a: npt.NDArray[np.float64],
+    sin_a: npt.NDArray[np.float64],
+    lx: float,
+    ly: float,
+    step: float,
+    box: tuple[int, int, int],
+    mark: npt.NDArray[np.int8],
+) -> None:
+    """Set ``mark`` (the flat box of width ``box[2]`` from cell ``box[:2]`` of the scan
+    window) to 1 at the cells of the beam samples: beam b's k-th sample, k < counts[b],
+    at (lx, ly) + k * step * (cos_a[b], sin_a[b]) in float32 (window cells)."""
+    bx0, by0, bw = box
+    total = int(counts.sum())
+    owner = np.repeat(np.arange(counts.size), counts)
+    starts = np.cumsum(counts) - counts
+    t = (np.arange(total, dtype=np.intp) - np.repeat(starts, counts)).astype(np.float32)
+    t *= np.float32(step)
+    sx = (np.float32(lx) + cos_a.astype(np.float32)[owner] * t).astype(np.intp)
+    sy = (np.float32(ly) + sin_a.astype(np.float32)[owner] * t).astype(np.intp)
+    mark[(sy - by0) * bw + (sx - bx0)] = 1
+
+
+def _mark_samples_loop(
+    counts: npt.NDArray[np.intp],
+    cos32: npt.NDArray[np.float32],
+    sin32: npt.NDArray[np.float32],
+    lx: float,
+    ly: float,
+    step: float,
+    box: tuple[int, int, int],
+    mark: npt.NDArray[np.int8],
+) -> bool:
+    """:func:`_mark_samples` in a loop, with its float32 arithmetic operation for
+    operation (compiled by numba); False, leaving ``mark`` partly set, when a sample
+    falls outside the box (the caller then takes the numpy version, which raises)."""
+    bx0, by0, bw = box
+    lx32, ly32, step32 = np.float32(lx), np.float32(ly), np.float32(step)
+    n = mark.shape[0]
+    for b in range(counts.shape[0]):
+        c, s = cos32[b], sin32[b]
+        for k in range(counts[b]):
+            t = np.float32(k) * step32
+            sx = int(lx32 + c * t)
+            sy = int(ly32 + s * t)
+            i = (sy - by0) * bw + (sx - bx0)
+            if sx < bx0 or sx >= bx0 + bw or i < 0 or i >= n:
+                return False
+            mark[i] = 1
+    return True
+
+
+@lru_cache(maxsize=1)
+def _mark_samples_compiled() -> Callable[..., bool]:
+    """:func:`_mark_samples_loop` compiled by numba (on first use, cached on disk)."""
+    import numba
+
+    compiled: Callable[..., bool] = numba.njit(cache=True, nogil=True)(_mark_samples_loop)
+    return compiled

@@ -65,3 +65,6 @@ class GridParams(BaseModel):
     #: (a snapshot at every snapshot period plus a journal of the scans since); ``None``
     #: disables persistence.
     state_dir: str | None = None
+    #: Mark a scan's beam samples in a loop compiled with numba on first use (the same
+    #: float32 arithmetic, the same cells) instead of in numpy arrays: the benchmark path.
+    compiled_scans: bool = False

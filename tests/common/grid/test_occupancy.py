@@ -233,3 +233,38 @@ def test_assembler_ignores_deltas_its_snapshot_already_contains() -> None:
     assert not assembler.apply(grid.delta_since(0, header(2), base_seq=1))
     assert not assembler.needs_snapshot and assembler.rejected == 0
     assert assembler.apply(grid.delta_since(grid.version, header(5), base_seq=4))
+
+
+def test_compiled_scan_marking_gives_the_same_grid() -> None:
+    from common.world.load import load_house
+    from common.world.params import LidarParams
+    from common.world.reachability import robot_free_mask
+    from services.sim_bridge.lidar import Lidar
+
+    rng = np.random.default_rng(11)
+    for name, seed in (("generated", 3), ("generated", 8), ("two_room", 0)):
+        house = load_house(name, seed)
+        lidar = Lidar(house, LidarParams())
+        free = robot_free_mask(house, 0.1)
+        rows, cols = np.nonzero(free)
+        grids = [OccupancyGrid(GridParams(compiled_scans=c)) for c in (False, True)]
+        for k in rng.choice(rows.size, 40):
+            x, y = house.cell_centre(int(rows[k]), int(cols[k]))
+            x += float(rng.uniform(-0.02, 0.02))
+            yaw = float(rng.uniform(-math.pi, math.pi))
+            scan = lidar.scan(x, y, yaw, rng)
+            for grid in grids:
+                grid.integrate_ranges(
+                    x,
+                    y,
+                    yaw,
+                    scan.angle_min_rad,
+                    scan.angle_increment_rad,
+                    scan.range_max_m,
+                    scan.ranges_m,
+                )
+            a, b = grids
+            assert np.array_equal(a.log_odds, b.log_odds)
+            assert np.array_equal(a.cells, b.cells)
+            assert a.version == b.version
+        assert int((grids[0].cells != UNKNOWN).sum()) > 1000  # a real map
