@@ -142,3 +142,38 @@ def room_of(rooms: Sequence[RoomCluster], x_m: float, y_m: float, radius_m: floa
         if best is None or key < best:
             best, best_id = key, room.room_id
     return best_id
+
+
+def rooms_of(
+    rooms: Sequence[RoomCluster], points: Sequence[tuple[float, float]], radius_m: float
+) -> list[int | None]:
+    """:func:`room_of` of each point, the sample counts of all points and rooms taken at
+    once (numpy's hypot, with distances within the guard band of the radius measured
+    again by ``math.hypot``: the same counts, the same rooms)."""
+    if not rooms or not points:
+        return [None] * len(points)
+    xs = np.concatenate([r._xy[0] for r in rooms])
+    ys = np.concatenate([r._xy[1] for r in rooms])
+    starts = np.cumsum([0] + [len(r.samples) for r in rooms[:-1]])
+    px = np.array([x for x, _ in points], dtype=np.float64)
+    py = np.array([y for _, y in points], dtype=np.float64)
+    dx = xs[None, :] - px[:, None]
+    dy = ys[None, :] - py[:, None]
+    d = np.hypot(dx, dy)
+    band = _GUARD * max(1.0, radius_m)
+    within = d < radius_m - band
+    for i, j in zip(*np.nonzero(np.abs(d - radius_m) <= band), strict=True):
+        within[i, j] = math.hypot(float(dx[i, j]), float(dy[i, j])) <= radius_m
+    counts = np.add.reduceat(within.astype(np.intp), starts, axis=1)
+    out: list[int | None] = []
+    for k, (x_m, y_m) in enumerate(points):
+        best: tuple[int, float, int] | None = None
+        best_id: int | None = None
+        for room, count in zip(rooms, counts[k].tolist(), strict=True):
+            if count == 0:
+                continue
+            key = (-count, _distance_to(room, x_m, y_m), room.room_id)
+            if best is None or key < best:
+                best, best_id = key, room.room_id
+        out.append(best_id)
+    return out

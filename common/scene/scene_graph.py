@@ -26,7 +26,7 @@ from common.scene.fusion import Observation, Prototype, fuse
 from common.scene.labels import ROOM_TYPES, LabelMatcher, match_room_type
 from common.scene.params import PerceptionParams, VerificationParams
 from common.scene.projection import box_depth_m, project_box, surface_points
-from common.scene.rooms import RoomCluster, RoomSample, add_sample, room_of
+from common.scene.rooms import RoomCluster, RoomSample, add_sample, rooms_of
 
 #: Room types that are not an answer (the VLM could not tell).
 UNKNOWN_ROOMS = frozenset({"", "unknown", "none", "unclear", "n/a", "other"})
@@ -227,8 +227,8 @@ class SceneGraphBuilder:
         radius = self.params.object_room_radius_m
         out: list[Prototype] = []
         changed = False
-        for o in self.prototypes:
-            room_id = room_of(rooms, o.x_m, o.y_m, radius)
+        room_ids = rooms_of(rooms, [(o.x_m, o.y_m) for o in self.prototypes], radius)
+        for o, room_id in zip(self.prototypes, room_ids, strict=True):
             if room_id != o.room_id:
                 o = replace(o, room_id=room_id)
                 changed = True

@@ -79,3 +79,25 @@ def test_count_within_is_the_scalar_count_also_on_the_radius() -> None:
         for x, y in points:
             expected = sum(1 for s in samples if math.hypot(s.x_m - x, s.y_m - y) <= radius)
             assert room.count_within(x, y, radius) == expected
+
+
+def test_rooms_of_is_room_of_for_each_point() -> None:
+    import math
+    import random
+
+    from common.scene.rooms import rooms_of
+
+    rng = random.Random(9)
+    types = ("kitchen", "bedroom", "bathroom")
+    rooms = _cluster(
+        [RoomSample(rng.choice(types), rng.uniform(-8, 8), rng.uniform(-8, 8)) for _ in range(200)]
+    )
+    points = [(rng.uniform(-10, 10), rng.uniform(-10, 10)) for _ in range(150)]
+    for room in rooms[:20]:
+        s = room.samples[0]
+        a = rng.uniform(0, 2 * math.pi)
+        points.append((s.x_m + 2.5 * math.cos(a), s.y_m + 2.5 * math.sin(a)))
+    assert len(rooms) > 3
+    assert rooms_of(rooms, points, 2.5) == [room_of(rooms, x, y, 2.5) for x, y in points]
+    assert rooms_of((), points[:3], 2.5) == [None, None, None]
+    assert rooms_of(rooms, [], 2.5) == []
