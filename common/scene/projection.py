@@ -55,7 +55,18 @@ def box_depth_m(
     valid = flat[np.isfinite(flat) & (flat >= min_m) & (flat <= max_m)]
     if valid.size == 0:
         return None
-    return float(np.median(valid))
+    return _median(valid)
+
+
+def _median(values: npt.NDArray[np.float64]) -> float:
+    """``np.median`` of a non-empty array without NaN: the middle order statistic, or the
+    mean (a + b) / 2 of the two middle ones, as ``np.median`` computes it."""
+    n = values.size
+    k = n // 2
+    if n % 2:
+        return float(np.partition(values, k)[k])
+    part = np.partition(values, (k - 1, k))
+    return float((part[k - 1] + part[k]) / 2.0)
 
 
 def project_box(

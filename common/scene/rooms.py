@@ -144,14 +144,15 @@ def room_of(rooms: Sequence[RoomCluster], x_m: float, y_m: float, radius_m: floa
     return best_id
 
 
-def rooms_of(
+def sample_counts(
     rooms: Sequence[RoomCluster], points: Sequence[tuple[float, float]], radius_m: float
-) -> list[int | None]:
-    """:func:`room_of` of each point, the sample counts of all points and rooms taken at
-    once (numpy's hypot, with distances within the guard band of the radius measured
-    again by ``math.hypot``: the same counts, the same rooms)."""
+) -> npt.NDArray[np.intp]:
+    """(points, rooms) counts: samples of each room with ``math.hypot(s.x_m - x, s.y_m -
+    y) <= radius_m``, exactly :meth:`RoomCluster.count_within` of each pair, from one
+    (points x samples) hypot matrix (distances within the guard band of the radius are
+    measured again by ``math.hypot``)."""
     if not rooms or not points:
-        return [None] * len(points)
+        return np.zeros((len(points), len(rooms)), dtype=np.intp)
     xs = np.concatenate([r._xy[0] for r in rooms])
     ys = np.concatenate([r._xy[1] for r in rooms])
     starts = np.cumsum([0] + [len(r.samples) for r in rooms[:-1]])
@@ -164,12 +165,24 @@ def rooms_of(
     within = d < radius_m - band
     for i, j in zip(*np.nonzero(np.abs(d - radius_m) <= band), strict=True):
         within[i, j] = math.hypot(float(dx[i, j]), float(dy[i, j])) <= radius_m
-    counts = np.add.reduceat(within.astype(np.intp), starts, axis=1)
+    counts: npt.NDArray[np.intp] = np.add.reduceat(within.astype(np.intp), starts, axis=1)
+    return counts
+
+
+def rooms_of(
+    rooms: Sequence[RoomCluster], points: Sequence[tuple[float, float]], radius_m: float
+) -> list[int | None]:
+    """:func:`room_of` of each point, the sample counts of all points and rooms taken at
+    once (:func:`sample_counts`: the same counts, the same rooms)."""
+    if not rooms or not points:
+        return [None] * len(points)
     out: list[int | None] = []
-    for k, (x_m, y_m) in enumerate(points):
+    for (x_m, y_m), row in zip(
+        points, sample_counts(rooms, points, radius_m).tolist(), strict=True
+    ):
         best: tuple[int, float, int] | None = None
         best_id: int | None = None
-        for room, count in zip(rooms, counts[k].tolist(), strict=True):
+        for room, count in zip(rooms, row, strict=True):
             if count == 0:
                 continue
             key = (-count, _distance_to(room, x_m, y_m), room.room_id)

@@ -26,7 +26,7 @@ from common.scene.fusion import Observation, Prototype, fuse
 from common.scene.labels import ROOM_TYPES, LabelMatcher, match_room_type
 from common.scene.params import PerceptionParams, VerificationParams
 from common.scene.projection import box_depth_m, project_box, surface_points
-from common.scene.rooms import RoomCluster, RoomSample, add_sample, rooms_of
+from common.scene.rooms import RoomCluster, RoomSample, add_sample, rooms_of, sample_counts
 
 #: Room types that are not an answer (the VLM could not tell).
 UNKNOWN_ROOMS = frozenset({"", "unknown", "none", "unclear", "n/a", "other"})
@@ -245,15 +245,14 @@ class SceneGraphBuilder:
             return cached[1]
         p = self.params
         radius = p.room_cluster_radius_m
-        out: list[RoomCluster] = []
-        for room in self.rooms:
-            if len(room.samples) < p.min_room_keyframes:
-                continue
-            cx, cy = room.centre
-            near = sum(other.count_within(cx, cy, radius) for other in self.rooms)
-            if len(room.samples) >= p.min_room_share * near:
-                out.append(room)
-        published = tuple(out)
+        candidates = [r for r in self.rooms if len(r.samples) >= p.min_room_keyframes]
+        # Samples of every room within the radius of each candidate's centre.
+        near = sample_counts(self.rooms, [r.centre for r in candidates], radius).sum(axis=1)
+        published = tuple(
+            room
+            for room, n in zip(candidates, near.tolist(), strict=True)
+            if len(room.samples) >= p.min_room_share * n
+        )
         self._published = (self.rooms, published)
         return published
 

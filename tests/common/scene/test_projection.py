@@ -86,3 +86,17 @@ def test_synthetic_box_projects_back_to_the_object() -> None:
         3.0 * math.sin(0.3) + 3.0 * math.tan(0.2) * math.cos(0.3),
     )
     assert math.hypot(x - want[0], y - want[1]) < 0.02
+
+
+def test_median_is_numpys_bit_for_bit() -> None:
+    from common.scene.projection import _median
+
+    rng = np.random.default_rng(0)
+    for n in [*range(1, 40), 101, 1000, 1001]:
+        for _ in range(50):
+            v = rng.uniform(0.1, 10.0, n)
+            if rng.random() < 0.3:
+                v = np.round(v, 1)  # ties
+            if rng.random() < 0.3:
+                v = v.astype(np.float32).astype(np.float64)  # depth images are float32
+            assert np.float64(_median(v)).tobytes() == np.float64(np.median(v)).tobytes()

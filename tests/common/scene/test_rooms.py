@@ -101,3 +101,21 @@ def test_rooms_of_is_room_of_for_each_point() -> None:
     assert rooms_of(rooms, points, 2.5) == [room_of(rooms, x, y, 2.5) for x, y in points]
     assert rooms_of((), points[:3], 2.5) == [None, None, None]
     assert rooms_of(rooms, [], 2.5) == []
+
+
+def test_sample_counts_are_count_within() -> None:
+    import random
+
+    from common.scene.rooms import sample_counts
+
+    rng = random.Random(5)
+    rooms = _cluster(
+        [RoomSample(rng.choice(("kitchen", "hallway")), rng.uniform(-6, 6), 0.0) for _ in range(80)]
+    )
+    points = [r.centre for r in rooms] + [
+        (rng.uniform(-7, 7), rng.uniform(-1, 1)) for _ in range(30)
+    ]
+    counts = sample_counts(rooms, points, 3.0)
+    assert counts.shape == (len(points), len(rooms))
+    for (x, y), row in zip(points, counts.tolist(), strict=True):
+        assert row == [r.count_within(x, y, 3.0) for r in rooms]
