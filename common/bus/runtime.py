@@ -162,6 +162,9 @@ class ServiceRuntime:
         self._published: dict[str, int] = {}
         #: producer -> tick -> (publisher, last seq per topic), for producers we gate on.
         self._watermarks: dict[str, dict[int, tuple[str, dict[str, int]]]] = {}
+        #: The lockstep set (the clock master and the participants); settings are frozen.
+        self._gated_producers = frozenset({CLOCK_MASTER, *settings.clock.participants})
+        self._lockstep = settings.clock.mode == "lockstep"
         self._watched = {CLOCK_MASTER, *settings.clock.participants} | {
             spec.producer for spec in service.inputs
         }
@@ -247,7 +250,7 @@ class ServiceRuntime:
         return False
 
     def _lockstep_gated(self, producer: str) -> bool:
-        return self.settings.clock.mode == "lockstep" and self._gated(producer)
+        return self._lockstep and producer in self._gated_producers
 
     def _accept(self, state: _InputState, header: Header, msg: Message) -> None:
         """File one decoded input message under its publisher (or count why not)."""
@@ -307,7 +310,7 @@ class ServiceRuntime:
         if producer not in self._watched:
             self.counters["ignored_watermarks"] += 1
             return False
-        lockstep = self.settings.clock.mode == "lockstep"
+        lockstep = self._lockstep
         if lockstep and tick > self._handled_tick + TICK_WINDOW:
             self.counters["seq_ahead"] += 1
             return False
@@ -315,7 +318,8 @@ class ServiceRuntime:
         per_tick[tick] = (publisher, dict(published))
         # Handled ticks are forgotten; ahead, the window above bounds what is kept (a
         # replay may announce every tick at once).
-        for old in [t for t in per_tick if t < min(tick, self._handled_tick) - 4]:
+        horizon = min(tick, self._handled_tick) - 4
+        for old in [t for t in per_tick if t < horizon]:
             del per_tick[old]
         for key, seq in published.items():
             state = self._inputs.get(key)
@@ -382,7 +386,7 @@ class ServiceRuntime:
 
     def _gated(self, producer: str) -> bool:
         """Inputs of services outside the lockstep set are taken as they come."""
-        return producer == CLOCK_MASTER or producer in self.settings.clock.participants
+        return producer in self._gated_producers
 
     def _inputs_ready(self, tick: int) -> bool:
         for state in self._inputs.values():
