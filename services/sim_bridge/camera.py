@@ -209,6 +209,17 @@ class Camera:
         self._colour_lut = np.clip(lut, 0, 255).astype(np.uint8).reshape(-1, 3)
         x0, x1, y0, y1 = house.extent_m
         self._far_m = math.hypot(x1 - x0, y1 - y0)
+        # The ceiling's depth per row and the floor's below the optical axis (what
+        # render computes per frame), for the compiled path.
+        v_col = self._v[:, None]
+        cam_h, fy, cy = params.height_m, k.fy_px, k.cy_px
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z_ceil = np.where(v_col < cy, (house.wall_height_m - cam_h) * fy / (cy - v_col), np.inf)
+        self._z_ceil = np.ascontiguousarray(z_ceil[:, 0])
+        self._r_floor = int(np.searchsorted(self._v, cy, side="right"))
+        self._z_floor = np.ascontiguousarray(
+            (cam_h * fy / (self._v[self._r_floor :, None] - cy))[:, 0]
+        )
 
     def render(self, x_m: float, y_m: float, yaw_rad: float, *, pixels: bool = True) -> Frame:
         """Render the view from pose (x, y, yaw). Without ``pixels`` only the depth, the
@@ -233,6 +244,10 @@ class Camera:
 
         top_row = cy - fy * (wall_top - cam_h) / z_wall_safe
         bot_row = cy + fy * cam_h / z_wall_safe
+        if self._compiled and not pixels:
+            return self._render_compiled(
+                x_m, y_m, yaw_rad, angles, z_wall, z_wall_safe, top_row, bot_row
+            )
         is_wall = (v >= top_row[None, :]) & (v < bot_row[None, :])
         is_floor = v >= bot_row[None, :]
 
@@ -299,6 +314,34 @@ class Camera:
         if p.draw_labels and truth.instances:
             image = self._labels(image, truth)
         return Frame(rgb=image, depth_m=depth32, object_index=object_index, truth=truth)
+
+    def _render_compiled(
+        self,
+        x_m: float,
+        y_m: float,
+        yaw_rad: float,
+        angles: F64Array,
+        z_wall: F64Array,
+        z_wall_safe: F64Array,
+        top_row: F64Array,
+        bot_row: F64Array,
+    ) -> Frame:
+        """:meth:`render` without pixels in compiled passes: the ceiling, wall and floor
+        depth per pixel (one loop choosing among the same values), the objects, the
+        truth."""
+        p = self.params
+        depth = np.empty((p.height_px, p.width_px))
+        _background_pass_compiled()(
+            self._v, self._z_ceil, z_wall, top_row, bot_row, self._r_floor, self._z_floor, depth
+        )
+        object_index = np.full((p.height_px, p.width_px), -1, dtype=np.int32)
+        obj0 = 3 + 2 * len(self.house.rooms)
+        full_px = self._draw_objects(
+            x_m, y_m, yaw_rad, angles, z_wall_safe, None, None, depth, object_index, obj0
+        )
+        depth32 = np.where(depth <= p.range_max_m, depth, np.inf).astype(np.float32)
+        truth = self._truth(x_m, y_m, object_index, depth, full_px)
+        return Frame(rgb=None, depth_m=depth32, object_index=object_index, truth=truth)
 
     def _cast_walls(self, x_m: float, y_m: float, angles: F64Array) -> RayHits:
         """Walls per column, however far (long halls): every column shows a wall."""
@@ -1050,4 +1093,38 @@ def _truth_pass_compiled() -> Callable[..., None]:
     compiled: Callable[..., None] = numba.njit(cache=True, nogil=True, error_model="numpy")(
         _truth_pass
     )
+    return compiled
+
+
+def _background_pass(
+    v: F64Array,
+    z_ceil: F64Array,
+    z_wall: F64Array,
+    top_row: F64Array,
+    bot_row: F64Array,
+    r_floor: int,
+    z_floor: F64Array,
+    depth: F64Array,
+) -> None:
+    """Fill ``depth`` (H, W) as :meth:`Camera.render` does before the objects: the wall's
+    depth where row v lies in [top_row, bot_row) of its column, the floor's below it (rows
+    from ``r_floor``), else the ceiling's."""
+    rows, cols = depth.shape
+    for r in range(rows):
+        vv = v[r]
+        for c in range(cols):
+            if vv >= top_row[c] and vv < bot_row[c]:
+                depth[r, c] = z_wall[c]
+            elif r >= r_floor and vv >= bot_row[c]:
+                depth[r, c] = z_floor[r - r_floor]
+            else:
+                depth[r, c] = z_ceil[r]
+
+
+@lru_cache(maxsize=1)
+def _background_pass_compiled() -> Callable[..., None]:
+    """:func:`_background_pass` compiled by numba (on first use, cached on disk)."""
+    import numba
+
+    compiled: Callable[..., None] = numba.njit(cache=True, nogil=True)(_background_pass)
     return compiled
