@@ -109,6 +109,10 @@ class PlannerService:
         #: The path of the goal being followed [m] (a recovery blocks the way ahead on it).
         self.path_xy_m: np.ndarray = np.zeros((0, 2))
         self._oracle: Oracle | None = getattr(self.strategy, "oracle", None)
+        #: Whether mapping's frontiers have arrived: until then no plan says that
+        #: exploration is done (a mapping service that starts late, in real time, must
+        #: not make an empty frontier list look like a house explored).
+        self.frontiers_seen = False
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
@@ -126,6 +130,7 @@ class PlannerService:
             self.pose = pose.pose
         frontiers = ctx.latest(keys.frontiers(r))
         if isinstance(frontiers, FrontierList):
+            self.frontiers_seen = True
             self.frontiers = np.array(
                 [[f.x_m, f.y_m] for f in frontiers.frontiers], dtype=np.float64
             ).reshape(-1, 2)
@@ -186,7 +191,7 @@ class PlannerService:
         exploration_done = (
             not decision.waypoints
             if oracle is not None
-            else not any(w.kind == "frontier" for w in decision.waypoints)
+            else self.frontiers_seen and not any(w.kind == "frontier" for w in decision.waypoints)
         )
         if sup.gave_up:
             self.last_detail = f"gave up: {sup.gave_up}"

@@ -1,0 +1,48 @@
+"""The planner claims exploration done only once mapping's frontiers have arrived."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+from collections import Counter
+
+import numpy as np
+
+from common import keys
+from common.bus.service import TickContext
+from common.msgs import (
+    FrontierList,
+    GridInfo,
+    GridSnapshot,
+    Header,
+    NDArray,
+    Plan,
+    Pose2D,
+    PoseStamped,
+)
+from common.settings import Settings
+from services.planner import node
+
+
+def tick(service: node.PlannerService, n: int, inbox: dict) -> Plan:  # type: ignore[type-arg]
+    ctx = TickContext(service.robot, n, 0.5 * n, 0.5, inbox, Counter(), {})
+    asyncio.run(service.on_tick(ctx))
+    plans = [m for k, m in ctx.outbox if k == keys.plan(service.robot)]
+    assert len(plans) == 1 and isinstance(plans[0], Plan)
+    return plans[0]
+
+
+def test_no_frontier_list_yet_is_not_a_house_explored() -> None:
+    service = node.build(Settings(), argparse.Namespace(strategy="coexplore", house="two_room"))
+    service.supervisor.lookaround_done = True
+    r = service.robot
+    header = Header(robot_id=r, stamp_s=0.0, seq=0)
+    cells = np.zeros((40, 40), np.int8)
+    info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=40, cols=40)
+    grid = GridSnapshot(header=header, info=info, cells=NDArray.from_array(cells))
+    pose = PoseStamped(header=header, pose=Pose2D(x_m=1.0, y_m=1.0, yaw_rad=0.0))
+    plan = tick(service, 1, {keys.grid(r): [grid], keys.pose(r): [pose]})
+    assert not plan.exploration_done  # mapping has said nothing yet
+    empty = FrontierList(header=header, frontiers=())
+    plan = tick(service, 2, {keys.pose(r): [pose], keys.frontiers(r): [empty]})
+    assert plan.exploration_done  # now an empty list means no frontier is left
