@@ -259,31 +259,9 @@ class TrueMap:
                 axis=1,
             )
             near = polygon_distances(pts, obj.footprint) <= radius_m
-            near[near] = self._in_sight(pts[near], (obj.x_m, obj.y_m))
+            near[near] = self.house.wall_cells().clear(pts[near], (obj.x_m, obj.y_m))
             out[rr.ravel()[near], cc.ravel()[near]] = True
         return out
-
-    def _in_sight(
-        self, pts: npt.NDArray[np.float64], target: tuple[float, float]
-    ) -> npt.NDArray[np.bool_]:
-        """For each point (N, 2) [m], whether the segment to ``target`` crosses no wall
-        cell (sampled every quarter cell; furniture does not count: objects stand on
-        counters and tables)."""
-        h = self.house
-        if pts.shape[0] == 0:
-            return np.zeros(0, dtype=bool)
-        res = h.resolution_m
-        length = np.hypot(pts[:, 0] - target[0], pts[:, 1] - target[1])
-        steps = max(2, math.ceil(float(length.max()) / (res / 4)) + 1)
-        t = np.linspace(0.0, 1.0, steps)[None, :]
-        xs = pts[:, :1] + (target[0] - pts[:, :1]) * t
-        ys = pts[:, 1:] + (target[1] - pts[:, 1:]) * t
-        rows = np.floor((ys - h.origin_y_m) / res).astype(np.intp)
-        cols = np.floor((xs - h.origin_x_m) / res).astype(np.intp)
-        inside = (rows >= 0) & (rows < h.walls.shape[0]) & (cols >= 0) & (cols < h.walls.shape[1])
-        wall = np.zeros(rows.shape, dtype=bool)
-        wall[inside] = h.walls[rows[inside], cols[inside]]
-        return np.asarray(~wall.any(axis=1), dtype=bool)
 
     def component(
         self, start_xy: tuple[float, float], closed: npt.NDArray[np.bool_] | None = None

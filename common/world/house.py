@@ -23,6 +23,7 @@ import numpy.typing as npt
 from matplotlib.path import Path
 
 from common.msgs import GridInfo, Pose2D
+from common.world.sight import Walls
 
 BoolGrid = npt.NDArray[np.bool_]
 Point = tuple[float, float]
@@ -173,6 +174,10 @@ class House:
     @property
     def floor_area_m2(self) -> float:
         return float(sum(room.area_m2 for room in self.rooms))
+
+    def wall_cells(self) -> Walls:
+        """The wall cells with the grid's geometry (:mod:`common.world.sight`)."""
+        return Walls(self.walls, self.origin_x_m, self.origin_y_m, self.resolution_m)
 
     def cell_of(self, x_m: float, y_m: float) -> tuple[int, int]:
         """(row, col) of the cell containing (x, y); may lie outside the grid."""

@@ -5,7 +5,8 @@ over the estimates").
 It never reads the robot's belief to decide success. From the house's true objects and
 the robot's true pose at every tick it builds the **true trace**: atom ℓ^λ_τ holds at
 tick t when the robot has stayed within r_visit of the *footprint* of one true instance
-of λ for at least τ seconds without leaving it (the stay starts at 0 s on the first tick
+of λ, with no wall between it and the instance (:mod:`common.world.sight`), for at least
+τ seconds without leaving it (the stay starts at 0 s on the first tick
 in range and grows by dt per tick, as in the monitor; τ = 0: within r_visit now). The
 formula is evaluated on that finite trace with the trace semantics
 (:func:`common.ltlf.semantics.holds`), not with the automaton.
@@ -46,6 +47,7 @@ from common.ltlf.semantics import atom_polarity, holds
 from common.ltlf.syntax import Formula, Next, WeakNext
 from common.msgs import AtomSpec, DfaTransition
 from common.polygon import polygon_distances
+from common.world.sight import Walls
 
 Symbol = frozenset[str]
 Point = tuple[float, float]
@@ -62,10 +64,12 @@ def normalise_category(category: str) -> str:
 
 @dataclass(frozen=True)
 class TrueObject:
-    """A true object instance: its category and footprint polygon [m]."""
+    """A true object instance: its category, footprint polygon [m] and centre [m] (the
+    end of the line of sight that a wall must not cross; None: not checked)."""
 
     category: str
     footprint: tuple[Point, ...]
+    centre: Point | None = None
 
 
 @dataclass(frozen=True)
@@ -94,10 +98,13 @@ def true_trace(
     atoms: Mapping[str, AtomSpec],
     dt_s: float,
     r_visit_m: float,
+    walls: Walls | None = None,
 ) -> list[Symbol]:
     """The true trace: per tick (rows of ``xy_m``, (T, 2)), the atoms that hold.
 
-    ``atoms`` carry their category and effective dwell τ [s] (``DfaMsg.atom_specs``)."""
+    ``atoms`` carry their category and effective dwell τ [s] (``DfaMsg.atom_specs``).
+    With ``walls``, a pose is in range of an instance only if no wall stands between it
+    and the instance's centre (:mod:`common.world.sight`)."""
     xy = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
     n = xy.shape[0]
     # Per instance, the length [ticks] of the current stay in range at each tick.
@@ -108,6 +115,8 @@ def true_trace(
         if category not in wanted:
             continue
         near = polygon_distances(xy, obj.footprint) <= r_visit_m
+        if walls is not None and obj.centre is not None and near.any():
+            near[near] = walls.clear(xy[near], obj.centre)
         stays_by_category.setdefault(category, []).append(_run_lengths(near))
     columns: dict[str, npt.NDArray[np.bool_]] = {}
     for atom, spec in atoms.items():
@@ -193,10 +202,12 @@ def judge(
     estimated: Iterable[EstimatedObject] = (),
     params: JudgeParams = JudgeParams(),
     dfa: Dfa | None = None,
+    walls: Walls | None = None,
 ) -> Judgement:
-    """Judge an episode whose true poses at ticks 0..T-1 are the rows of ``xy_m``."""
+    """Judge an episode whose true poses at ticks 0..T-1 are the rows of ``xy_m``
+    (``walls``: see :func:`true_trace`)."""
     xy = np.asarray(xy_m, dtype=np.float64).reshape(-1, 2)
-    trace = true_trace(objects, xy, atoms, dt_s, params.r_visit_m)
+    trace = true_trace(objects, xy, atoms, dt_s, params.r_visit_m, walls)
     satisfied = satisfies(formula, trace)
     automaton = dfa if dfa is not None else compile_ltlf(formula, tuple(atoms))
     blocking = blocking_states(automaton)

@@ -24,6 +24,7 @@ from common.grid.paths import Route, allowed_mask
 from common.msgs import GridInfo
 from common.polygon import polygon_distances
 from common.settings import Settings
+from common.world.sight import Walls
 from services.planner.strategies.base import Circle
 
 
@@ -68,8 +69,12 @@ class PlanningGeometry:
         robot_xy_m: tuple[float, float],
         settings: Settings,
         cache: GeometryCache | None = None,
+        walls: Walls | None = None,
     ) -> None:
         radius = settings.grid.robot_radius_m
+        #: The house's walls when known (an oracle strategy): a spot near an object
+        #: must then have no wall between it and the object (:mod:`common.world.sight`).
+        self.walls = walls
         tight = settings.grid.model_copy(
             update={"robot_radius_m": radius + settings.planner.min_clearance_margin_m}
         )
@@ -126,6 +131,11 @@ class PlanningGeometry:
                 continue
             xs = info.origin_x_m + (cc + c0 + 0.5) * res
             ys = info.origin_y_m + (rr + r0 + 0.5) * res
+            if self.walls is not None:
+                seen = self.walls.clear(np.stack([xs, ys], axis=1), (x_m, y_m))
+                xs, ys = xs[seen], ys[seen]
+                if xs.size == 0:
+                    continue
             d = np.hypot(xs - x_m, ys - y_m)
             best = int(np.argmin(d))
             if d[best] <= within_m:
@@ -170,6 +180,9 @@ class PlanningGeometry:
         )
         d_fp = polygon_distances(xy, footprint)
         ok = d_fp <= within_m
+        if self.walls is not None and ok.any():
+            centre = np.asarray(footprint, dtype=np.float64).reshape(-1, 2).mean(axis=0)
+            ok[ok] = self.walls.clear(xy[ok], (float(centre[0]), float(centre[1])))
         if not ok.any():
             return None
         xy, d_fp = xy[ok], d_fp[ok]

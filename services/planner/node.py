@@ -185,7 +185,10 @@ class PlannerService:
         # it has explored everything it needs only when it has nothing left to do.
         oracle = self._oracle
         known = (oracle.cells, oracle.info) if oracle is not None else (cells, self.grid.info)
-        geometry = PlanningGeometry(*known, robot_xy, self.settings, self.geometry_cache)
+        walls = oracle.walls if oracle is not None else None
+        geometry = PlanningGeometry(
+            *known, robot_xy, self.settings, self.geometry_cache, walls=walls
+        )
         decision = self.strategy.decide(inputs, geometry, self.settings)
         notes = list(decision.notes)
         exploration_done = (

@@ -213,7 +213,8 @@ class SimBridgeService:
         except LtlfSyntaxError:
             return summary.model_copy(update={"end_reason": robot_reason})
         params = JudgeParams(r_visit_m=self.settings.mission.r_visit_m)
-        objects = [TrueObject(o.category, o.footprint) for o in self.sim.house.objects]
+        house = self.sim.house
+        objects = [TrueObject(o.category, o.footprint, (o.x_m, o.y_m)) for o in house.objects]
         estimated = [
             EstimatedObject(o.category, o.x_m, o.y_m)
             for o in (self._scene.objects if self._scene is not None else ())
@@ -228,6 +229,7 @@ class SimBridgeService:
             believed=believed,
             estimated=estimated,
             params=params,
+            walls=house.wall_cells(),
         )
         found = causes(summary.outcome, j, params)
         tts = None

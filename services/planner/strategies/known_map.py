@@ -19,7 +19,8 @@ scene graph, so the robot cannot be credited for an object perception has not se
   so every leg of the tour has a path from the start;
 * the tour is planned once per automaton state (offline, from where the robot is when
   the state changes); its first visit is executed;
-* the visit's waypoint is the spot next to the true object; once perception has an
+* the visit's waypoint is the spot next to the true object, on its side of the walls
+  (the oracle knows them: :mod:`common.world.sight`); once perception has an
   instance of that category within MATCH_RADIUS_M of it, the waypoint moves to the spot
   next to that estimate, since it is the estimate the monitor measures r_visit to;
 * until then the robot stands at the true object, turned to face it (the planner
@@ -51,6 +52,7 @@ from common.msgs import GridInfo, ObjectNode
 from common.polygon import polygon_distances
 from common.settings import Settings
 from common.world.house import House
+from common.world.sight import Walls
 from services.planner.strategies.base import (
     Geometry,
     PlanDecision,
@@ -88,6 +90,8 @@ class Oracle:
     info: GridInfo
     objects: tuple[ObjectNode, ...]
     r_visit_m: float = 0.75
+    #: The house's walls: spots near an object are on its side of them.
+    walls: Walls | None = None
 
     @classmethod
     def from_house(cls, house: House, r_visit_m: float = 0.75) -> Oracle:
@@ -105,7 +109,7 @@ class Oracle:
             )
             for i, o in enumerate(house.objects)
         )
-        return cls(cells, house.grid_info, objects, r_visit_m)
+        return cls(cells, house.grid_info, objects, r_visit_m, house.wall_cells())
 
     def looking_spots(
         self, geometry: Geometry, obj: ObjectNode, spot: tuple[float, float]

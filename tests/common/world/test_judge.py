@@ -52,6 +52,26 @@ def test_beside_a_beds_long_side_is_near_although_its_centre_is_far() -> None:
     assert j.satisfied and j.satisfied_tick == 50
 
 
+def test_near_through_a_wall_is_not_near() -> None:
+    """A microwave against a wall (x = 0.3 m), the robot 0.5 m from it on the far side:
+    in range by distance, not with the wall between them."""
+    from common.world.sight import Walls
+
+    res = 0.05
+    cells = np.zeros((40, 40), dtype=bool)
+    cells[:, 26:28] = True  # a wall 0.1 m thick, x in [0.3, 0.4) (origin -1.0)
+    walls = Walls(cells, -1.0, -1.0, res)
+    microwave = TrueObject(
+        "microwave", ((-0.1, -0.2), (0.3, -0.2), (0.3, 0.2), (-0.1, 0.2)), (0.1, 0.0)
+    )
+    atoms = {"m": AtomSpec(object="microwave", dwell_s=2.0)}
+    beyond = stay(0.8, 0.0, 3.0)  # 0.5 m from the footprint, behind the wall
+    assert judge(parse("F m"), atoms, [microwave], beyond, DT).satisfied  # by distance
+    assert not judge(parse("F m"), atoms, [microwave], beyond, DT, walls=walls).satisfied
+    front = stay(-0.6, 0.0, 3.0)  # 0.5 m from it in the room
+    assert judge(parse("F m"), atoms, [microwave], front, DT, walls=walls).satisfied
+
+
 def test_an_interrupted_dwell_starts_again() -> None:
     atoms = {"b": AtomSpec(object="bed", dwell_s=5.0)}
     xy = np.concatenate([stay(0.0, 1.4, 3.0), stay(0.0, 3.0, 1.0), stay(0.0, 1.4, 3.0)])

@@ -74,3 +74,30 @@ def test_forbidden_discs_cover_the_range_of_the_footprint() -> None:
     # ... and not much more: nothing beyond 1.05 m of the footprint.
     far = polygon_distances(probe, BED) > 1.05
     assert not (covered & far).any()
+
+
+def test_with_the_walls_known_the_spot_is_on_the_objects_side() -> None:
+    """An oracle knows the walls: a microwave against a wall is approached from its own
+    room, not from 0.5 m behind the wall (near by distance only)."""
+    from common.world.sight import Walls
+
+    rows = cols = 100
+    cells = np.full((rows, cols), 0, np.int8)
+    cells[:, 50:52] = 100  # a wall at x in [2.5, 2.6), a door at y in [0.5, 1.5)
+    cells[10:30, 50:52] = 0
+    cells[0, :] = cells[-1, :] = cells[:, 0] = cells[:, -1] = 100
+    wall_cells = np.zeros((rows, cols), dtype=bool)
+    wall_cells[:, 50:52] = True
+    wall_cells[10:30, 50:52] = False
+    info = GridInfo(resolution_m=RES, origin_x_m=0.0, origin_y_m=0.0, rows=rows, cols=cols)
+    microwave = ((2.1, 3.0), (2.5, 3.0), (2.5, 3.4), (2.1, 3.4))
+    cells[60:68, 42:50] = 100  # the microwave's cells, on a counter against the wall
+    robot = (3.5, 3.2)  # in the next room, 1 m from it through the wall
+    blind = PlanningGeometry(cells, info, robot, SETTINGS)
+    spot = blind.approach_footprint(microwave, 0.6)
+    assert spot is not None and spot[0] > 2.6  # behind the wall
+    walls = Walls(wall_cells, 0.0, 0.0, RES)
+    seeing = PlanningGeometry(cells, info, robot, SETTINGS, walls=walls)
+    spot = seeing.approach_footprint(microwave, 0.6)
+    assert spot is not None and spot[0] < 2.5  # in the microwave's room
+    assert seeing.path_to(*spot) is not None  # through the door
