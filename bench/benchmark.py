@@ -239,6 +239,7 @@ class TrueMap:
         rows, cols = self.house.occupancy.shape
         out = np.zeros((rows, cols), dtype=bool)
         res = self.house.resolution_m
+        walls = self.house.wall_cells()
         for obj in self.house.objects:
             if obj.category not in wanted:
                 continue
@@ -259,7 +260,7 @@ class TrueMap:
                 axis=1,
             )
             near = polygon_distances(pts, obj.footprint) <= radius_m
-            near[near] = self.house.wall_cells().clear(pts[near], (obj.x_m, obj.y_m))
+            near[near] = walls.clear(pts[near], (obj.x_m, obj.y_m))
             out[rr.ravel()[near], cc.ravel()[near]] = True
         return out
 

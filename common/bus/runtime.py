@@ -165,9 +165,7 @@ class ServiceRuntime:
         #: The lockstep set (the clock master and the participants); settings are frozen.
         self._gated_producers = frozenset({CLOCK_MASTER, *settings.clock.participants})
         self._lockstep = settings.clock.mode == "lockstep"
-        self._watched = {CLOCK_MASTER, *settings.clock.participants} | {
-            spec.producer for spec in service.inputs
-        }
+        self._watched = self._gated_producers | {spec.producer for spec in service.inputs}
         self._ticks: dict[int, ClockTick] = {}
         self._changed = asyncio.Event()
         self._last_outbox: list[tuple[str, bytes]] = []

@@ -19,14 +19,13 @@ receiver can follow growth. On the wire a grid is a :class:`GridSnapshot` or a
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
 
 from common.grid.params import GridParams
+from common.jit import compiled
 from common.msgs import GridDelta, GridInfo, GridSnapshot, GridTile, Header, LaserScan, NDArray
 
 #: Wire values of a cell.
@@ -298,7 +297,7 @@ class OccupancyGrid:
         bw = bx1 - bx0 + 1
         mark = np.zeros((by1 - by0 + 1) * bw, dtype=np.int8)
         box = (bx0, by0, bw)
-        if not p.compiled_scans or not _mark_samples_compiled()(
+        if not p.compiled_scans or not compiled(_mark_samples_loop)(
             counts, cos_a.astype(np.float32), sin_a.astype(np.float32), lx, ly, step, box, mark
         ):
             mark[:] = 0
@@ -526,12 +525,3 @@ def _mark_samples_loop(
                 return False
             mark[i] = 1
     return True
-
-
-@lru_cache(maxsize=1)
-def _mark_samples_compiled() -> Callable[..., bool]:
-    """:func:`_mark_samples_loop` compiled by numba (on first use, cached on disk)."""
-    import numba
-
-    compiled: Callable[..., bool] = numba.njit(cache=True, nogil=True)(_mark_samples_loop)
-    return compiled

@@ -57,27 +57,6 @@ class RoomCluster:
         ys = np.array([s.y_m for s in self.samples], dtype=np.float64)
         return xs, ys
 
-    @cached_property
-    def _bounds(self) -> tuple[float, float, float, float]:
-        xs, ys = self._xy
-        return float(xs.min()), float(xs.max()), float(ys.min()), float(ys.max())
-
-    def count_within(self, x_m: float, y_m: float, radius_m: float) -> int:
-        """Samples with ``math.hypot(s.x_m - x_m, s.y_m - y_m) <= radius_m`` (exactly
-        that count, computed over arrays)."""
-        x0, x1, y0, y1 = self._bounds
-        slack = radius_m * (1.0 + _GUARD) + _GUARD
-        if x_m < x0 - slack or x_m > x1 + slack or y_m < y0 - slack or y_m > y1 + slack:
-            return 0  # every sample is farther than the radius along one axis
-        xs, ys = self._xy
-        dx, dy = xs - x_m, ys - y_m
-        d = np.hypot(dx, dy)
-        band = _GUARD * max(1.0, radius_m)
-        count = int(np.count_nonzero(d < radius_m - band))
-        for i in np.nonzero(np.abs(d - radius_m) <= band)[0]:
-            count += math.hypot(float(dx[i]), float(dy[i])) <= radius_m
-        return count
-
 
 def _distance_to(cluster: RoomCluster, x_m: float, y_m: float) -> float:
     cx, cy = cluster.centre
@@ -131,26 +110,17 @@ def _merge_close(
 
 
 def room_of(rooms: Sequence[RoomCluster], x_m: float, y_m: float, radius_m: float) -> int | None:
-    """The id of the room holding most samples within ``radius_m`` of (x, y), or ``None``."""
-    best: tuple[int, float, int] | None = None
-    best_id: int | None = None
-    for room in rooms:
-        count = room.count_within(x_m, y_m, radius_m)
-        if count == 0:
-            continue
-        key = (-count, _distance_to(room, x_m, y_m), room.room_id)
-        if best is None or key < best:
-            best, best_id = key, room.room_id
-    return best_id
+    """The id of the room holding most samples within ``radius_m`` of (x, y) (ties: the
+    nearest centre, then the lower id), or ``None``."""
+    return rooms_of(rooms, [(x_m, y_m)], radius_m)[0]
 
 
 def sample_counts(
     rooms: Sequence[RoomCluster], points: Sequence[tuple[float, float]], radius_m: float
 ) -> npt.NDArray[np.intp]:
     """(points, rooms) counts: samples of each room with ``math.hypot(s.x_m - x, s.y_m -
-    y) <= radius_m``, exactly :meth:`RoomCluster.count_within` of each pair, from one
-    (points x samples) hypot matrix (distances within the guard band of the radius are
-    measured again by ``math.hypot``)."""
+    y) <= radius_m`` (exactly that count), from one (points x samples) hypot matrix
+    (distances within the guard band of the radius are measured again by ``math.hypot``)."""
     if not rooms or not points:
         return np.zeros((len(points), len(rooms)), dtype=np.intp)
     xs = np.concatenate([r._xy[0] for r in rooms])
@@ -173,7 +143,7 @@ def rooms_of(
     rooms: Sequence[RoomCluster], points: Sequence[tuple[float, float]], radius_m: float
 ) -> list[int | None]:
     """:func:`room_of` of each point, the sample counts of all points and rooms taken at
-    once (:func:`sample_counts`: the same counts, the same rooms)."""
+    once (:func:`sample_counts`)."""
     if not rooms or not points:
         return [None] * len(points)
     out: list[int | None] = []

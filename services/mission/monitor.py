@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any, Literal
 
 import numpy as np
@@ -96,17 +97,18 @@ class SceneObject:
         bounding box is already farther than the radius along an axis (a lower bound of
         the distance, with a margin far above rounding)."""
         if self.footprint:
-            xs = [px for px, _ in self.footprint]
-            ys = [py for _, py in self.footprint]
+            x0, x1, y0, y1 = self._bounds
             slack = radius_m * (1.0 + _BOUND_GUARD) + _BOUND_GUARD
-            if (
-                x_m < min(xs) - slack
-                or x_m > max(xs) + slack
-                or y_m < min(ys) - slack
-                or y_m > max(ys) + slack
-            ):
+            if x_m < x0 - slack or x_m > x1 + slack or y_m < y0 - slack or y_m > y1 + slack:
                 return False
         return self.distance_to(x_m, y_m) <= radius_m
+
+    @cached_property
+    def _bounds(self) -> tuple[float, float, float, float]:
+        """The footprint's bounding box (x0, x1, y0, y1) [m], taken once per object."""
+        xs = [px for px, _ in self.footprint]
+        ys = [py for _, py in self.footprint]
+        return min(xs), max(xs), min(ys), max(ys)
 
 
 @dataclass(frozen=True)

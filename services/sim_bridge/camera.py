@@ -21,7 +21,6 @@ from __future__ import annotations
 import colorsys
 import math
 import zlib
-from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -29,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 from PIL import Image, ImageDraw, ImageFont
 
+from common.jit import compiled
 from common.msgs import CameraIntrinsics
 from common.world.frame_truth import FrameTruth, VisibleInstance, blank_png, encode_png
 from common.world.house import House, WorldObject
@@ -331,7 +331,7 @@ class Camera:
         truth."""
         p = self.params
         depth = np.empty((p.height_px, p.width_px))
-        _background_pass_compiled()(
+        compiled(_background_pass)(
             self._v, self._z_ceil, z_wall, top_row, bot_row, self._r_floor, self._z_floor, depth
         )
         object_index = np.full((p.height_px, p.width_px), -1, dtype=np.int32)
@@ -404,9 +404,9 @@ class Camera:
         dir_c = np.cos(angles)
         dir_s = np.sin(angles)
         wall_top = self.house.wall_height_m
-        compiled = self._compiled and palette_idx is None
-        if compiled:
-            object_pass = _object_pass_compiled()
+        use_compiled = self._compiled and palette_idx is None
+        if use_compiled:
+            object_pass = compiled(_object_pass, numpy_errors=True)
             width = p.width_px
             out_top, out_bot = np.empty(width), np.empty(width)
             out_hit = np.zeros(width, dtype=bool)
@@ -423,7 +423,7 @@ class Camera:
                 )
                 if nearest_z >= float(wall_z[lo:hi].max()):
                     continue
-            if compiled:
+            if use_compiled:
                 edges, starts, bases, tops = self._packed[int(i)]
                 n_in = object_pass(
                     x_m,
@@ -454,13 +454,9 @@ class Camera:
                 if n_in < 0:
                     continue
                 c0, c1 = int(out_span[0]), int(out_span[1])
-                hit = out_hit[c0:c1]
-                top, bot = out_top[c0:c1], out_bot[c0:c1]
-                heights = np.maximum(bot - top, 0.0)[hit]
-                clipped = np.maximum(np.minimum(bot, H) - np.maximum(top, 0.0), 0.0)[hit]
-                v_ratio = float(heights.sum()) / max(float(clipped.sum()), 1e-9)
-                ratio = max(1.0, v_ratio) * self._width_ratio(x_m, y_m, yaw_rad, obj, c1 - c0)
-                full_px[int(i)] = n_in if ratio < 1.0 + 1e-6 else max(n_in, round(n_in * ratio))
+                full_px[int(i)] = self._full_px(
+                    x_m, y_m, yaw_rad, obj, out_top[c0:c1], out_bot[c0:c1], out_hit[c0:c1], n_in
+                )
                 continue
             box = _box_columns(
                 x_m,
@@ -521,13 +517,31 @@ class Camera:
                         palette_offset + int(i),
                         int(i),
                     )
-            heights = np.maximum(box.bot - box.top, 0.0)[box.hit]
-            clipped = np.maximum(np.minimum(box.bot, H) - np.maximum(box.top, 0.0), 0.0)[box.hit]
-            v_ratio = float(heights.sum()) / max(float(clipped.sum()), 1e-9)
-            n_in = int(union.sum())
-            ratio = max(1.0, v_ratio) * self._width_ratio(x_m, y_m, yaw_rad, obj, c1 - c0)
-            full_px[int(i)] = n_in if ratio < 1.0 + 1e-6 else max(n_in, round(n_in * ratio))
+            full_px[int(i)] = self._full_px(
+                x_m, y_m, yaw_rad, obj, box.top, box.bot, box.hit, int(union.sum())
+            )
         return full_px
+
+    def _full_px(
+        self,
+        x_m: float,
+        y_m: float,
+        yaw_rad: float,
+        obj: WorldObject,
+        top: F64Array,
+        bot: F64Array,
+        hit: npt.NDArray[np.bool_],
+        n_in: int,
+    ) -> int:
+        """The object's silhouette in pixels as if the image had no borders: ``n_in``
+        pixels in view (of the columns ``top``/``bot``/``hit`` describe), scaled by the
+        share cut off above and below the image and by the width cut off at its sides."""
+        rows = self.params.height_px
+        heights = np.maximum(bot - top, 0.0)[hit]
+        clipped = np.maximum(np.minimum(bot, rows) - np.maximum(top, 0.0), 0.0)[hit]
+        v_ratio = float(heights.sum()) / max(float(clipped.sum()), 1e-9)
+        ratio = max(1.0, v_ratio) * self._width_ratio(x_m, y_m, yaw_rad, obj, top.shape[0])
+        return n_in if ratio < 1.0 + 1e-6 else max(n_in, round(n_in * ratio))
 
     def _span_columns(
         self, bearing_rad: float, slack_rad: float, dist_m: float, index: int
@@ -693,7 +707,9 @@ class Camera:
         count = np.zeros(n, dtype=np.intp)
         box = np.zeros((n, 4), dtype=np.intp)
         nearest = np.full(n, np.inf)
-        _truth_pass_compiled()(object_index, depth, self._col_cos, count, box, nearest)
+        compiled(_truth_pass, numpy_errors=True)(
+            object_index, depth, self._col_cos, count, box, nearest
+        )
         instances = []
         for obj_i in np.flatnonzero(count):
             obj = self.house.objects[int(obj_i)]
@@ -1045,17 +1061,6 @@ def _object_pass(
     return n_in
 
 
-@lru_cache(maxsize=1)
-def _object_pass_compiled() -> Callable[..., int]:
-    """:func:`_object_pass` compiled by numba (on first use, cached on disk)."""
-    import numba
-
-    compiled: Callable[..., int] = numba.njit(cache=True, nogil=True, error_model="numpy")(
-        _object_pass
-    )
-    return compiled
-
-
 def _truth_pass(
     object_index: npt.NDArray[np.int32],
     depth: F64Array,
@@ -1085,17 +1090,6 @@ def _truth_pass(
                 nearest[i] = distance
 
 
-@lru_cache(maxsize=1)
-def _truth_pass_compiled() -> Callable[..., None]:
-    """:func:`_truth_pass` compiled by numba (on first use, cached on disk)."""
-    import numba
-
-    compiled: Callable[..., None] = numba.njit(cache=True, nogil=True, error_model="numpy")(
-        _truth_pass
-    )
-    return compiled
-
-
 def _background_pass(
     v: F64Array,
     z_ceil: F64Array,
@@ -1119,12 +1113,3 @@ def _background_pass(
                 depth[r, c] = z_floor[r - r_floor]
             else:
                 depth[r, c] = z_ceil[r]
-
-
-@lru_cache(maxsize=1)
-def _background_pass_compiled() -> Callable[..., None]:
-    """:func:`_background_pass` compiled by numba (on first use, cached on disk)."""
-    import numba
-
-    compiled: Callable[..., None] = numba.njit(cache=True, nogil=True)(_background_pass)
-    return compiled

@@ -9,12 +9,12 @@ RGB-D keyframes are simulated with it).
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
+
+from common.jit import compiled
 
 #: Samples in the first marching chunk (about 0.8 m at 0.05 m cells); each next chunk is
 #: twice as long, so few chunks cover a long range.
@@ -70,7 +70,7 @@ class GridRayCaster:
         self.origin_y_m = origin_y_m
         self.resolution_m = resolution_m
         self.step_m = 0.99 * resolution_m
-        #: March each ray in a compiled loop (:func:`_march_compiled`, the same
+        #: March each ray in a compiled loop (:func:`_march_rays`, compiled: the same
         #: arithmetic, the same hits) instead of in numpy chunks.
         self.compiled = compiled
 
@@ -283,7 +283,7 @@ class GridRayCaster:
         free_col = np.full(n_rays, c_origin, dtype=np.intp)
         size = 1 + 2 * n_rays * t_cells.shape[0] + n_rays if want_swept else 1
         swept = np.empty(size, dtype=np.intp)
-        n_swept = _march()(
+        n_swept = compiled(_march_rays)(
             self._padded_flat,
             self._pcols,
             self._rows,
@@ -426,13 +426,3 @@ def _march_rays(
             free_row[j] = prev_row
             free_col[j] = prev_col
     return n
-
-
-@lru_cache(maxsize=1)
-def _march() -> Callable[..., int]:
-    """:func:`_march_rays` compiled by numba (imported and compiled on first use, cached on
-    disk)."""
-    import numba
-
-    compiled: Callable[..., int] = numba.njit(cache=True, nogil=True)(_march_rays)
-    return compiled

@@ -61,9 +61,33 @@ def test_object_goes_to_room_with_most_samples_nearby() -> None:
     assert room_of(rooms, 50.0, 0.0, 2.5) is None
 
 
-def test_count_within_is_the_scalar_count_also_on_the_radius() -> None:
+def _scalar_count(room: RoomCluster, x: float, y: float, radius: float) -> int:
+    import math
+
+    return sum(1 for s in room.samples if math.hypot(s.x_m - x, s.y_m - y) <= radius)
+
+
+def _scalar_room_of(rooms, x, y, radius):  # type: ignore[no-untyped-def]
+    """The room choice one sample at a time (the reference)."""
+    import math
+
+    best = best_id = None
+    for room in rooms:
+        count = _scalar_count(room, x, y, radius)
+        if count == 0:
+            continue
+        cx, cy = room.centre
+        key = (-count, math.hypot(cx - x, cy - y), room.room_id)
+        if best is None or key < best:
+            best, best_id = key, room.room_id
+    return best_id
+
+
+def test_sample_counts_are_the_scalar_count_also_on_the_radius() -> None:
     import math
     import random
+
+    from common.scene.rooms import sample_counts
 
     rng = random.Random(4)
     samples = tuple(
@@ -76,12 +100,11 @@ def test_count_within_is_the_scalar_count_also_on_the_radius() -> None:
         a = rng.uniform(0, 2 * math.pi)
         points.append((s.x_m + 2.5 * math.cos(a), s.y_m + 2.5 * math.sin(a)))
     for radius in (2.5, 3.0):
-        for x, y in points:
-            expected = sum(1 for s in samples if math.hypot(s.x_m - x, s.y_m - y) <= radius)
-            assert room.count_within(x, y, radius) == expected
+        counts = sample_counts([room], points, radius)[:, 0].tolist()
+        assert counts == [_scalar_count(room, x, y, radius) for x, y in points]
 
 
-def test_rooms_of_is_room_of_for_each_point() -> None:
+def test_rooms_of_is_the_scalar_choice_for_each_point() -> None:
     import math
     import random
 
@@ -98,12 +121,13 @@ def test_rooms_of_is_room_of_for_each_point() -> None:
         a = rng.uniform(0, 2 * math.pi)
         points.append((s.x_m + 2.5 * math.cos(a), s.y_m + 2.5 * math.sin(a)))
     assert len(rooms) > 3
-    assert rooms_of(rooms, points, 2.5) == [room_of(rooms, x, y, 2.5) for x, y in points]
+    assert rooms_of(rooms, points, 2.5) == [_scalar_room_of(rooms, x, y, 2.5) for x, y in points]
+    assert [room_of(rooms, x, y, 2.5) for x, y in points[:20]] == rooms_of(rooms, points[:20], 2.5)
     assert rooms_of((), points[:3], 2.5) == [None, None, None]
     assert rooms_of(rooms, [], 2.5) == []
 
 
-def test_sample_counts_are_count_within() -> None:
+def test_sample_counts_of_many_rooms() -> None:
     import random
 
     from common.scene.rooms import sample_counts
@@ -118,4 +142,4 @@ def test_sample_counts_are_count_within() -> None:
     counts = sample_counts(rooms, points, 3.0)
     assert counts.shape == (len(points), len(rooms))
     for (x, y), row in zip(points, counts.tolist(), strict=True):
-        assert row == [r.count_within(x, y, 3.0) for r in rooms]
+        assert row == [_scalar_count(r, x, y, 3.0) for r in rooms]
