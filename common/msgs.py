@@ -493,25 +493,29 @@ class NavGoal(Message):
 class ClockTick(Message):
     """Lockstep tick t (ARCHITECTURE.md §4), ``sim/clock``. Doubles as the simulator's
     watermark: ``published`` holds, per topic, the sequence number of the last message the
-    simulator published for this tick (-1: none yet)."""
+    simulator published for this tick (-1: none yet); ``since`` the same before this tick,
+    so that a participant joining mid-episode takes exactly this tick's messages."""
 
-    schema_version: Literal[2] = 2
+    schema_version: Literal[3] = 3
     header: Header
     tick: int = Field(ge=0)
     dt_s: float = Field(gt=0)
     published: dict[str, int] = Field(default_factory=dict)
+    since: dict[str, int] = Field(default_factory=dict)
     final: bool = False
 
 
 class Watermark(Message):
     """A service finished tick t, ``<service>/watermark``: ``published`` holds, per topic,
-    the sequence number of the last message it has published up to this tick (-1: none)."""
+    the sequence number of the last message it has published up to this tick (-1: none);
+    ``since`` the same before this tick (what a consumer joining at this tick takes)."""
 
-    schema_version: Literal[2] = 2
+    schema_version: Literal[3] = 3
     header: Header
     service: str
     tick: int = Field(ge=0)
     published: dict[str, int] = Field(default_factory=dict)
+    since: dict[str, int] = Field(default_factory=dict)
 
 
 HealthStatus = Literal["starting", "ok", "degraded", "failed", "stopped"]

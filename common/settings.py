@@ -141,6 +141,10 @@ class Settings(BaseSettings):
     #: services drop messages of another episode. Empty: accept any.
     episode_id: str = Field(default="", max_length=64)
     seed: int = Field(default=0, ge=0)
+    #: Where the planner and perception keep what they resume from after a restart
+    #: (``common/statefile.py``; mapping and mission use ``grid.state_dir`` and
+    #: ``mission.state_dir``). None: nothing is kept.
+    state_dir: str | None = None
     clock: ClockParams = ClockParams()
     bus: BusParams = BusParams()
     world: WorldParams = WorldParams()

@@ -31,6 +31,7 @@ x-service: &service
     COEXPLORE_VLM__URL: ${COEXPLORE_VLM_URL:-http://vlm_stub:8901/v1}
     COEXPLORE_GRID__STATE_DIR: ${COEXPLORE_STATE_DIR:-/state}
     COEXPLORE_MISSION__STATE_DIR: ${COEXPLORE_STATE_DIR:-/state}
+    COEXPLORE_STATE_DIR: ${COEXPLORE_STATE_DIR:-/state}
     # A lockstep service creates this file once it is up: its healthcheck is `test -f`,
     # no Python process.
     COEXPLORE_HEALTH_FILE: /tmp/coexplore-healthy

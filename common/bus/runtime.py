@@ -14,9 +14,17 @@ Lockstep protocol (ARCHITECTURE.md §4; the README has the full description):
 No message's arrival is ever inferred from another's (zenoh reorders across keys):
 watermarks name sequence numbers and consumers wait for exactly those. Lost messages are
 recovered: if a tick stalls, the master publishes it again, and a participant that sees a
-tick it has already handled publishes its outputs and watermark again; consumers drop
-duplicates by sequence number. The same service therefore gives the same trajectory in
-one process (InMemoryBus) and across processes or machines (zenoh), at any speed.
+tick again (one it has handled, or the one it waits on) publishes its last outputs and
+watermark again; consumers drop duplicates by sequence number. The same service therefore
+gives the same trajectory in one process (InMemoryBus) and across processes or machines
+(zenoh), at any speed.
+
+A participant that starts while the episode runs (restarted by the launcher's supervisor,
+or by hand) joins at the first tick it sees: the master re-sends the tick it is stalled
+on, everyone re-sends that tick's outputs, and the joiner takes, per input, exactly the
+messages of the tick it joins at (``since`` < seq <= ``published`` of the producer's
+watermark); what was published earlier is gone (the service resumes its own state from
+its state file). A participant that sees tick 0 first starts as always.
 
 In real time every service runs ``on_tick`` on a wall-clock timer with whatever arrived.
 
@@ -74,8 +82,11 @@ MAX_PUBLISHERS = 64
 #: messages, or strangers'); beyond this the oldest of them are dropped (counted).
 MAX_UNANNOUNCED = 256
 #: Ticks [count] ahead of the last handled one for which clock ticks and watermarks
-#: are kept.
+#: are kept (before a participant's first tick: the newest this many).
 TICK_WINDOW = 64
+#: Messages [count] per input held, before a participant's first tick, from beyond the
+#: sequence window (a joiner's inputs: their publishers' counts are already high).
+MAX_JOIN_PENDING = 256
 
 
 @dataclass
@@ -94,6 +105,8 @@ class _InputState:
     streams: dict[str, _Stream] = field(default_factory=dict)
     #: Highest sequence number announced on this key per publisher (watermarks).
     announced: dict[str, int] = field(default_factory=dict)
+    #: Before the first tick: (publisher, seq, message) beyond the sequence window.
+    join_pending: list[tuple[str, int, Message]] = field(default_factory=list)
 
     def stream(self, publisher: str) -> _Stream:
         s = self.streams.get(publisher)
@@ -160,8 +173,11 @@ class ServiceRuntime:
         self._arrivals = 0
         self._next_seq: dict[str, int] = {}
         self._published: dict[str, int] = {}
-        #: producer -> tick -> (publisher, last seq per topic), for producers we gate on.
-        self._watermarks: dict[str, dict[int, tuple[str, dict[str, int]]]] = {}
+        #: producer -> tick -> (publisher, last seq per topic, the same before the tick),
+        #: for producers we gate on.
+        self._watermarks: dict[str, dict[int, tuple[str, dict[str, int], dict[str, int]]]] = {}
+        #: The tick a participant joined a running episode at (None: it started at 0).
+        self.joined_at: int | None = None
         #: The lockstep set (the clock master and the participants); settings are frozen.
         self._gated_producers = frozenset({CLOCK_MASTER, *settings.clock.participants})
         self._lockstep = settings.clock.mode == "lockstep"
@@ -263,6 +279,14 @@ class ServiceRuntime:
             # A publisher's first message sets its count (a late joiner sees any seq).
             ref = stream.max_seq if stream.max_seq >= 0 else header.seq
             window = SEQ_WINDOW_REALTIME
+        if header.seq > ref + window and self._before_first_tick():
+            # A joiner's inputs: sorted out when it knows the tick it joins at.
+            if len(state.join_pending) >= MAX_JOIN_PENDING:
+                del state.join_pending[0]
+                self.counters["unannounced_dropped"] += 1
+            state.join_pending.append((header.publisher, header.seq, msg))
+            self._changed.set()
+            return
         if header.seq > ref + window:
             stream.far_ahead += 1
             if stream.far_ahead < SEQ_RESYNC or self._lockstep_gated(state.spec.producer):
@@ -301,22 +325,34 @@ class ServiceRuntime:
                 self.counters["input_errors"] += 1
                 log.exception("%s: failed on a message on %s", self.service.name, sample.key)
 
+    def _before_first_tick(self) -> bool:
+        """A lockstep participant that has not handled a tick yet (it may be joining)."""
+        return self._lockstep and not self.is_master and self._handled_tick < 0
+
     def _note_watermark(
-        self, producer: str, tick: int, publisher: str, published: dict[str, int]
+        self,
+        producer: str,
+        tick: int,
+        publisher: str,
+        published: dict[str, int],
+        since: dict[str, int] | None = None,
     ) -> bool:
         """Keep a producer's watermark if it is one we gate on and near our tick."""
         if producer not in self._watched:
             self.counters["ignored_watermarks"] += 1
             return False
         lockstep = self._lockstep
-        if lockstep and tick > self._handled_tick + TICK_WINDOW:
+        joining = self._before_first_tick()
+        if lockstep and not joining and tick > self._handled_tick + TICK_WINDOW:
             self.counters["seq_ahead"] += 1
             return False
         per_tick = self._watermarks.setdefault(producer, {})
-        per_tick[tick] = (publisher, dict(published))
+        per_tick[tick] = (publisher, dict(published), dict(since or {}))
         # Handled ticks are forgotten; ahead, the window above bounds what is kept (a
         # replay may announce every tick at once).
         horizon = min(tick, self._handled_tick) - 4
+        if joining:
+            horizon = max(per_tick) - TICK_WINDOW
         for old in [t for t in per_tick if t < horizon]:
             del per_tick[old]
         for key, seq in published.items():
@@ -335,7 +371,9 @@ class ServiceRuntime:
                     continue
                 if self._foreign(msg.header):
                     continue
-                if self._note_watermark(msg.service, msg.tick, msg.header.publisher, msg.published):
+                if self._note_watermark(
+                    msg.service, msg.tick, msg.header.publisher, msg.published, msg.since
+                ):
                     self._changed.set()
             except Exception:
                 self.counters["input_errors"] += 1
@@ -347,24 +385,62 @@ class ServiceRuntime:
                 msg = self._decode(sample, ClockTick)
                 if not isinstance(msg, ClockTick) or self._foreign(msg.header):
                     continue
-                if msg.tick <= self._handled_tick:
-                    # The master re-sent a tick we already handled: our outputs were lost.
+                if msg.tick <= self._handled_tick or (
+                    msg.tick in self._ticks and self._handled_tick >= 0
+                ):
+                    # The master re-sent a tick (one we handled, or the one we wait on):
+                    # someone lacks our outputs (lost, or a joiner's).
                     self.counters["resend_requests"] += 1
                     await self._resend()
-                    continue
-                if not self._note_watermark(
-                    CLOCK_MASTER, msg.tick, msg.header.publisher, msg.published
-                ):
-                    continue
-                self._ticks[msg.tick] = msg
-                self._changed.set()
+                    if msg.tick <= self._handled_tick:
+                        continue
+                if self._file_tick(msg):
+                    self._changed.set()
             except Exception:
                 self.counters["input_errors"] += 1
                 log.exception("%s: failed on a clock tick", self.service.name)
 
+    def _file_tick(self, msg: ClockTick) -> bool:
+        """Keep a clock tick to handle (it doubles as the master's watermark); bounded to
+        TICK_WINDOW ticks, before the first tick too."""
+        if not self._note_watermark(
+            CLOCK_MASTER, msg.tick, msg.header.publisher, msg.published, msg.since
+        ):
+            return False
+        self._ticks[msg.tick] = msg
+        if len(self._ticks) > TICK_WINDOW + 1:
+            del self._ticks[min(self._ticks)]
+        return True
+
     # --------------------------------------------------------------- gating
-    def _announced(self, producer: str, tick: int) -> tuple[str, dict[str, int]] | None:
+    def _announced(
+        self, producer: str, tick: int
+    ) -> tuple[str, dict[str, int], dict[str, int]] | None:
         return self._watermarks.get(producer, {}).get(tick)
+
+    def _adopt_join_point(self, state: _InputState, tick: int) -> bool:
+        """Joining at ``tick``: the input's stream starts after what its producer had
+        published before the tick; held messages of the tick are filed. False while the
+        producer's watermark for the tick is missing."""
+        announced = self._announced(state.spec.producer, tick)
+        if announced is None:
+            return False
+        publisher, published, since = announced
+        key = state.spec.key
+        stream = state.stream(publisher)
+        first = since.get(key, -1)
+        upto = published.get(key, -1)
+        if stream.consumed_seq < first:
+            stream.consumed_seq = first
+            for seq in [s for s in stream.received if s <= first]:
+                del stream.received[seq]
+        for pub, seq, msg in state.join_pending:
+            if pub == publisher and first < seq <= upto and seq not in stream.received:
+                self._arrivals += 1
+                stream.received[seq] = (self._arrivals, msg)
+                stream.max_seq = max(stream.max_seq, seq)
+        state.join_pending = [p for p in state.join_pending if p[0] != publisher]
+        return True
 
     @staticmethod
     def _holds(stream: _Stream | None, upto: int, keep_last: bool) -> bool:
@@ -391,10 +467,12 @@ class ServiceRuntime:
             wanted_tick = tick - state.spec.lag
             if wanted_tick < 0 or not self._gated(state.spec.producer):
                 continue
+            if tick == self.joined_at and not self._adopt_join_point(state, wanted_tick):
+                return False
             announced = self._announced(state.spec.producer, wanted_tick)
             if announced is None:
                 return False
-            publisher, published = announced
+            publisher, published, _ = announced
             if not self._holds(
                 state.streams.get(publisher),
                 published.get(state.spec.key, -1),
@@ -459,7 +537,7 @@ class ServiceRuntime:
             if wanted_tick < 0 or announced is None:
                 inbox[key] = []
                 continue
-            publisher, published = announced
+            publisher, published, _ = announced
             stream = state.streams.get(publisher)
             upto = published.get(key, -1)
             if stream is None:
@@ -514,13 +592,14 @@ class ServiceRuntime:
             publisher=self.publisher,
         )
 
-    async def _publish_watermark(self, tick: int, stamp_s: float) -> None:
+    async def _publish_watermark(self, tick: int, stamp_s: float, since: dict[str, int]) -> None:
         key = keys.watermark(self.robot, self.service.name)
         msg = Watermark(
             header=self._header(key, stamp_s, tick),
             service=self.service.name,
             tick=tick,
             published=dict(self._published),
+            since=since,
         )
         self._last_tick_msg = codec.encode(msg)
         await self._send(key, self._last_tick_msg, msg)
@@ -620,6 +699,7 @@ class ServiceRuntime:
                 )
             if self._stop.is_set():
                 final = True
+            since = dict(self._published)
             ctx = await self._run_tick(tick, stamp_s, dt_s)
             final = final or ctx.final
             key = keys.clock(self.robot)
@@ -628,6 +708,7 @@ class ServiceRuntime:
                 tick=tick,
                 dt_s=dt_s,
                 published=dict(self._published),
+                since=since,
                 final=final,
             )
             self._last_tick_msg = codec.encode(msg)
@@ -647,7 +728,12 @@ class ServiceRuntime:
             tick += 1
 
     async def _run_participant(self) -> RunResult:
-        tick = 0
+        await self._wait_for("the first tick", lambda: bool(self._ticks) or self._stop.is_set())
+        tick = min(self._ticks, default=0)
+        if tick > 0:
+            self.joined_at = tick
+            self.counters["joined_mid_episode"] += 1
+            log.info("%s: joining the running episode at tick %d", self.service.name, tick)
         ticks = 0
         while True:
             current = tick
@@ -658,10 +744,14 @@ class ServiceRuntime:
             if self._stop.is_set():
                 return RunResult(self.service.name, ticks, self.counters, False)
             clock = self._ticks.pop(tick)
+            since = dict(self._published)
             ctx = await self._run_tick(tick, clock.header.stamp_s, clock.dt_s)
             ticks += 1
             self._handled_tick = tick
-            await self._publish_watermark(tick, clock.header.stamp_s)
+            if tick == self.joined_at:
+                for state in self._inputs.values():
+                    state.join_pending.clear()
+            await self._publish_watermark(tick, clock.header.stamp_s, since)
             if tick % 10 == 0:
                 await self._publish_health(clock.header.stamp_s, tick)
             if clock.final or ctx.final:

@@ -4,8 +4,11 @@ Services start in dependency order, each once its dependencies are healthy (the 
 healthchecks, evaluated in-process: zenoh liveliness for the lockstep services, HTTP for
 the VLM stub, a session for the router). Their output is prefixed with their name. The
 run ends when the simulator publishes the episode summary; then every process is asked to
-stop (SIGTERM), given a grace period, and killed if it has not. Ctrl-C and SIGTERM do the
-same at any time. Children die with the launcher even if it is killed (PR_SET_PDEATHSIG).
+stop (SIGTERM), given a grace period, and killed if it has not. A service that dies
+meanwhile is started again (``--restarts``, with back-off; ``services/launcher/supervise``):
+it joins the running episode and resumes its state from ``--state-dir``. Ctrl-C and
+SIGTERM stop everything at any time. Children die with the launcher even if it is
+killed (PR_SET_PDEATHSIG).
 The exit code is the mission outcome: 0 accepted, 1 violated / infeasible / timeout,
 3 the run broke (a service failed, no summary), 130 interrupted.
 """
@@ -37,6 +40,7 @@ from common.settings import BusParams, Settings
 from services.launcher.compose import ComposeError, ServiceSpec, load_compose
 from services.launcher.healthcheck import check
 from services.launcher.ports import check_port
+from services.launcher.supervise import Restart, RestartPolicy
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_COMPOSE = REPO_ROOT / "deploy" / "compose.yaml"
@@ -181,6 +185,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="where services persist state for restarts (default: a new temporary directory)",
     )
+    parser.add_argument(
+        "--restarts",
+        type=int,
+        default=3,
+        help="times a service that dies is started again, with back-off (it joins the "
+        "running episode and resumes its state); 0: a dying service ends the run (default 3)",
+    )
     parser.add_argument("--quiet", action="store_true", help="do not echo service logs")
     return parser
 
@@ -222,6 +233,9 @@ class Launcher:
         self._event = asyncio.Event()
         self._bus: Bus | None = None
         self._tasks: list[asyncio.Task[None]] = []
+        self.restarts = RestartPolicy(max_restarts=args.restarts)
+        self._env: dict[str, str] = {}
+        self._started_s = time.monotonic()
 
     # ------------------------------------------------------------ environment
     def environment(self, state_dir: Path) -> dict[str, str]:
@@ -273,6 +287,7 @@ class Launcher:
         within("--rate", a.rate, 0.0, 100.0, open_low=True)
         within("--seed", a.seed, 0, 2**63 - 1, open_low=False)
         within("--max-sim-time", a.max_sim_time, 0.0, 1_000_000.0, open_low=True)
+        within("--restarts", a.restarts, 0, 100, open_low=False)
         if a.house_seed is not None:
             within("--house-seed", a.house_seed, 0, 2**63 - 1, open_low=False)
         for option, port in (("--port", a.port), ("--vlm-port", a.vlm_port)) + (
@@ -371,6 +386,7 @@ class Launcher:
 
     # --------------------------------------------------------------- processes
     async def start(self, spec: ServiceSpec, env: dict[str, str]) -> None:
+        self._env = env
         command = list(spec.command)
         if command and command[0] in ("python", "python3"):
             command[0] = sys.executable
@@ -405,9 +421,32 @@ class Launcher:
         code = await process.wait()
         # sim_bridge exits with its episode's outcome (1: violated, infeasible, timeout).
         outcome = name == "sim_bridge" and code == 1
-        if code != 0 and not outcome and not self._stopping:
-            self.failed.append(f"{name} exited with code {code}")
+        over = self.summary is not None or self.interrupted
+        if code != 0 and not outcome and not self._stopping and not over:
+            decision = self.restarts.decide(name, code, time.monotonic() - self._started_s)
+            if isinstance(decision, Restart):
+                self._tasks.append(asyncio.create_task(self._restart(decision)))
+            else:
+                self.failed.append(decision)
         self._event.set()
+
+    async def _restart(self, restart: Restart) -> None:
+        """Start a service that died again after its back-off (supervise.RestartPolicy)."""
+        name = restart.service
+        if not self.args.quiet:
+            print(
+                f"{name:<10} | {restart.cause}: starting it again in {restart.delay_s:.1f} s",
+                flush=True,
+            )
+        # The back-off itself: a crash loop must not spin (not a wait for an event).
+        await asyncio.sleep(restart.delay_s)
+        if self._stopping or self._done():
+            return
+        try:
+            await self.start(self.children[name].spec, self._env)
+        except OSError as exc:
+            self.failed.append(f"{name} could not be started again: {exc}")
+            self._event.set()
 
     async def wait_healthy(self, name: str, settings: Settings) -> None:
         spec = self.children[name].spec if name in self.children else None
@@ -639,6 +678,7 @@ class Launcher:
             lines.append("  outcome     no episode summary (the run did not finish)")
         if self.interrupted:
             lines.append("  interrupted: every service was stopped")
+        lines += self.restarts.summary_lines()
         for reason in self.failed:
             lines.append(f"  failure     {reason}")
         vlm = self._vlm_line()

@@ -9,6 +9,11 @@ is asked for the related categories L_rel of each mission category. With
 ``settings.verified`` (beyond the paper) the graph keeps an existence belief per
 prototype and a still robot takes a keyframe every ``still_keyframe_period_s``. A failing VLM
 degrades perception (frames dropped and counted, health ``degraded``), never the mission.
+
+**Persistence.** With ``settings.state_dir`` set, the scene graph under construction (the
+prototypes, L_rel, the last keyframe) is saved every ``STATE_PERIOD_S`` of sim time
+(``common/statefile.py``); a perception service restarted in the same episode resumes from
+it and loses at most the keyframes of that period.
 """
 
 from __future__ import annotations
@@ -42,9 +47,13 @@ from common.scene.labels import ROOM_TYPES
 from common.scene.params import BoxMode, ServerKind, VlmParams
 from common.scene.scene_graph import SceneGraphBuilder
 from common.settings import Settings
+from common.statefile import StateFile
 from services.perception.vlm_client import VlmClient
 
 log = logging.getLogger(__name__)
+
+#: How often [s of sim time] the scene graph under construction is saved for a restart.
+STATE_PERIOD_S = 2.0
 
 #: Client counters mirrored into the service's health counters.
 _MIRRORED = (
@@ -117,6 +126,47 @@ class PerceptionService:
         self._related_tries: Counter[str] = Counter()
         self._snapshot_seq = 0
         self.last_pose: PoseStamped | None = None
+        self.state_file = (
+            StateFile(settings.state_dir, self.name, self.robot, settings.episode_id)
+            if settings.state_dir
+            else None
+        )
+        self._saved_s: float | None = None
+        self._resume()
+
+    # -- persistence ---------------------------------------------------------------------
+    def _resume(self) -> None:
+        resumed = self.state_file.load() if self.state_file is not None else None
+        if resumed is None:
+            return
+        memory = resumed.state
+        if not isinstance(memory, dict) or not isinstance(memory.get("builder"), SceneGraphBuilder):
+            log.warning("%s is not a scene graph's state; starting afresh", self.state_file)
+            return
+        self.builder = memory["builder"]
+        self._related_tries = Counter(memory.get("related_tries", {}))
+        self._last_keyframe = memory.get("last_keyframe")
+        self.counters.update(memory.get("counters", {}))
+        self._saved_s = resumed.stamp_s
+        log.info(
+            "resumed the scene graph of %.1f s (%d prototypes)",
+            resumed.stamp_s,
+            len(self.builder.to_message(Header(robot_id=self.robot, stamp_s=0, seq=0)).objects),
+        )
+
+    def _save(self, stamp_s: float) -> None:
+        if self.state_file is None:
+            return
+        if self._saved_s is not None and stamp_s - self._saved_s < STATE_PERIOD_S - 1e-9:
+            return
+        memory = {
+            "builder": self.builder,
+            "related_tries": dict(self._related_tries),
+            "last_keyframe": self._last_keyframe,
+            "counters": dict(self.counters),
+        }
+        self.state_file.save(memory, stamp_s)
+        self._saved_s = stamp_s
 
     # -- Service protocol ----------------------------------------------------------------
     def queryables(self) -> dict[str, RequestHandler]:
@@ -169,6 +219,7 @@ class PerceptionService:
         self._mirror_counters(ctx)
         key = keys.scene_graph(self.robot)
         ctx.publish(key, self.builder.to_message(ctx.header(key)))
+        self._save(ctx.stamp_s)
 
     # -- steps ---------------------------------------------------------------------------
     @staticmethod

@@ -5,11 +5,19 @@ The shell keeps the latest inputs (the grid rebuilt from snapshots and deltas), 
 them to a strategy (``services/planner/strategies``) and publishes its decision with the
 path to the first waypoint. A goal that stays the same keeps its id, so the base keeps
 its progress along it.
+
+**Persistence.** With ``settings.state_dir`` set, what the planner remembers beyond its
+inputs (the strategy's memory, e.g. used-up frontiers and visited clusters; the
+supervisor's; the current goal and its id) is saved after every planning cycle
+(``common/statefile.py``). A planner restarted in the same episode resumes from it; its
+inputs come again from the bus (a grid snapshot every ``grid.snapshot_period_s``, the
+DFA every ``DFA_REPEAT_TICKS``).
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 from collections.abc import Callable, Sequence
 from functools import partial
@@ -35,6 +43,7 @@ from common.msgs import (
     SceneGraph,
 )
 from common.settings import Settings
+from common.statefile import StateFile
 from common.world.load import episode_house
 from services.planner.geometry import GeometryCache, PlanningGeometry
 from services.planner.strategies.base import Circle, Strategy, Waypoint
@@ -48,6 +57,8 @@ from services.planner.strategies.verified import CoExploreVerified
 from services.planner.strategies.vlfm import VlfmP
 from services.planner.supervisor import Supervisor
 from services.planner.world_model import MissionView, PlanningInputs
+
+log = logging.getLogger(__name__)
 
 #: The strategies (paper §VI "Baselines"); a factory with ``needs_oracle`` is given the
 #: ground-truth house (:class:`Oracle`), and no other is.
@@ -113,6 +124,48 @@ class PlannerService:
         #: exploration is done (a mapping service that starts late, in real time, must
         #: not make an empty frontier list look like a house explored).
         self.frontiers_seen = False
+        self.state_file = (
+            StateFile(settings.state_dir, self.name, r, settings.episode_id)
+            if settings.state_dir
+            else None
+        )
+        self.resumed_stamp_s: float | None = None
+        self._resume()
+
+    # -- persistence ---------------------------------------------------------------
+    #: What is saved: the memory a restarted planner cannot get again from its inputs.
+    MEMORY = (
+        "strategy",
+        "supervisor",
+        "goal_id",
+        "goal_xy",
+        "goal_dwell_s",
+        "goal_turn_rad",
+        "turning_rad",
+        "frontier_goal",
+        "facing",
+        "path_xy_m",
+        "frontiers_seen",
+    )
+
+    def _resume(self) -> None:
+        resumed = self.state_file.load() if self.state_file is not None else None
+        if resumed is None:
+            return
+        memory = resumed.state
+        if not isinstance(memory, dict) or type(memory.get("strategy")) is not type(self.strategy):
+            log.warning("%s holds another strategy's memory; starting afresh", self.state_file)
+            return
+        for name in self.MEMORY:
+            if name in memory:
+                setattr(self, name, memory[name])
+        self._oracle = getattr(self.strategy, "oracle", None)
+        self.resumed_stamp_s = resumed.stamp_s
+        log.info("resumed the planner's memory of %.1f s (goal %d)", resumed.stamp_s, self.goal_id)
+
+    def _save(self, stamp_s: float) -> None:
+        if self.state_file is not None:
+            self.state_file.save({name: getattr(self, name) for name in self.MEMORY}, stamp_s)
 
     def queryables(self) -> dict[str, RequestHandler]:
         return {}
@@ -154,6 +207,10 @@ class PlannerService:
         return MissionView(self.dfa, q, dict(self.dfa_msg.atom_specs))
 
     async def on_tick(self, ctx: TickContext) -> None:
+        await self._plan(ctx)
+        self._save(ctx.stamp_s)
+
+    async def _plan(self, ctx: TickContext) -> None:
         self._absorb(ctx)
         cells = self.grid.cells
         if self.pose is None or cells is None or self.grid.info is None:

@@ -18,6 +18,7 @@ import pytest
 from common import codec, keys
 from common.bus.memory import InMemoryNetwork
 from common.bus.runtime import (
+    MAX_JOIN_PENDING,
     MAX_PUBLISHERS,
     SEQ_RESYNC,
     SEQ_WINDOW_LOCKSTEP,
@@ -297,10 +298,9 @@ def test_flooded_state_stays_bounded() -> None:
         runtime._accept(state, header, msg)
         runtime._note_watermark(f"fake{k}", k, "x", {keys.pose(ROBOT): k})
         runtime._note_watermark("sim_bridge", k, f"pub{k}", {keys.pose(ROBOT): k})
-        ck = ClockTick(header=H, tick=k, dt_s=0.1)
-        if runtime._note_watermark("sim_bridge", ck.tick, "m", {}):
-            runtime._ticks[ck.tick] = ck
+        runtime._file_tick(ClockTick(header=H, tick=k, dt_s=0.1))
     assert len(state.streams) <= MAX_PUBLISHERS
+    assert len(state.join_pending) <= MAX_JOIN_PENDING
     assert all(len(s.received) <= SEQ_WINDOW_LOCKSTEP + 1 for s in state.streams.values())
     assert len(state.announced) <= MAX_PUBLISHERS
     assert set(runtime._watermarks) == {"sim_bridge"}

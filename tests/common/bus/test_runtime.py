@@ -164,3 +164,54 @@ async def test_lost_messages_are_resent_and_the_run_is_unchanged() -> None:
     assert master.trace == reference
     assert results[0].counters["stalls"] >= 1
     assert sum(r.counters["duplicates"] for r in results) >= 1
+
+
+async def _kill_and_restart(victim: str, ticks: int = 40, kill_at: int = 15) -> tuple[Any, ...]:
+    """An episode in which ``victim``'s runtime dies (cancelled, as by kill -9) after
+    ``kill_at`` ticks and a new process of the same service joins on a new bus."""
+    net = InMemoryNetwork()
+    master = toy.ToyMaster(ROBOT, ticks)
+    services = {"mapping": toy.ToyDoubler(ROBOT), "controller": toy.ToyController(ROBOT)}
+    runtimes = {
+        "sim_bridge": ServiceRuntime(master, net.bus(), SETTINGS, resend_after_s=0.05),
+        **{
+            name: ServiceRuntime(s, net.bus(), SETTINGS, resend_after_s=0.05)
+            for name, s in services.items()
+        },
+    }
+    reached = asyncio.Event()
+    inner = master.on_tick
+
+    async def on_tick(ctx: Any) -> None:
+        await inner(ctx)
+        if len(master.trace) >= kill_at:
+            reached.set()
+
+    master.on_tick = on_tick  # type: ignore[method-assign]
+    tasks = {name: asyncio.create_task(rt.run()) for name, rt in runtimes.items()}
+    await reached.wait()
+    tasks[victim].cancel()
+    with pytest.raises(asyncio.CancelledError):
+        await tasks[victim]
+    reborn = toy.ToyDoubler(ROBOT) if victim == "mapping" else toy.ToyController(ROBOT)
+    runtime = ServiceRuntime(reborn, net.bus(), SETTINGS, resend_after_s=0.05)
+    tasks[victim] = asyncio.create_task(runtime.run())
+    results = await asyncio.wait_for(asyncio.gather(*tasks.values()), 30)
+    assert all(r.final for r in results)
+    return master, reborn, runtime
+
+
+@pytest.mark.parametrize("victim", ["mapping", "controller"])
+async def test_a_participant_restarted_mid_episode_joins_and_the_run_is_unchanged(
+    victim: str,
+) -> None:
+    net = InMemoryNetwork()
+    reference = await _episode([net.bus(), net.bus(), net.bus()], ticks=40)
+    master, reborn, runtime = await _kill_and_restart(victim)
+    # The toy services keep no state, so the same run results: nothing was lost.
+    assert master.trace == reference
+    assert runtime.joined_at is not None and 14 <= runtime.joined_at < 40
+    assert runtime.counters["joined_mid_episode"] == 1
+    if victim == "mapping":
+        # It took exactly the ticks from the one it joined at, each once.
+        assert reborn.seen == list(range(runtime.joined_at, 40))

@@ -227,3 +227,27 @@ async def test_a_hanging_vlm_cannot_hold_a_tick_beyond_the_frame_deadline() -> N
     assert ctx.counters["vlm_tick_deadline"] == 1
     assert [k for k, _ in ctx.outbox] == [keys.scene_graph(ROBOT)]
     await client.aclose()
+
+
+async def test_a_restarted_perception_resumes_its_scene_graph(
+    stub_url: str, tmp_path: Path
+) -> None:
+    settings = Settings(state_dir=str(tmp_path), episode_id="ep1")
+    truth = FrameTruth("kitchen", (FRIDGE,))
+    client = VlmClient(VlmParams(url=stub_url))
+    service = node.PerceptionService(settings, ["fridge"], client)
+    for tick in range(0, 30, 3):  # 3 s of frames: saved at 0 s and 2 s at least
+        await service.on_tick(_ctx(tick, _frame(tick, 0.05 * tick, truth)))
+    await client.aclose()
+    before = service.builder.to_message(Header(robot_id=ROBOT, stamp_s=0, seq=0, tick=0))
+    assert before.objects
+    # A new process of the same episode (the first one was killed) finds the fridge again.
+    reborn = node.PerceptionService(settings, ["fridge"], VlmClient(VlmParams(url=stub_url)))
+    after = reborn.builder.to_message(Header(robot_id=ROBOT, stamp_s=0, seq=0, tick=0))
+    assert [o.category for o in after.objects] == [o.category for o in before.objects]
+    assert after.related == before.related
+    assert reborn.counters["keyframes"] >= 1
+    # Another episode's state is not taken.
+    other = Settings(state_dir=str(tmp_path), episode_id="ep2")
+    fresh = node.PerceptionService(other, ["fridge"], VlmClient(VlmParams(url=stub_url)))
+    assert not fresh.builder.to_message(Header(robot_id=ROBOT, stamp_s=0, seq=0, tick=0)).objects

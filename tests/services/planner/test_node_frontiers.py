@@ -46,3 +46,30 @@ def test_no_frontier_list_yet_is_not_a_house_explored() -> None:
     empty = FrontierList(header=header, frontiers=())
     plan = tick(service, 2, {keys.pose(r): [pose], keys.frontiers(r): [empty]})
     assert plan.exploration_done  # now an empty list means no frontier is left
+
+
+def test_a_restarted_planner_resumes_its_memory(tmp_path: object) -> None:
+    settings = Settings(state_dir=str(tmp_path), episode_id="ep1")
+    args = argparse.Namespace(strategy="coexplore", house="two_room")
+    service = node.build(settings, args)
+    r = service.robot
+    header = Header(robot_id=r, stamp_s=0.0, seq=0)
+    cells = np.zeros((40, 40), np.int8)
+    info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=40, cols=40)
+    grid = GridSnapshot(header=header, info=info, cells=NDArray.from_array(cells))
+    pose = PoseStamped(header=header, pose=Pose2D(x_m=1.0, y_m=1.0, yaw_rad=0.0))
+    frontiers = FrontierList(header=header, frontiers=())
+    for n in range(1, 4):
+        tick(
+            service, n, {keys.grid(r): [grid], keys.pose(r): [pose], keys.frontiers(r): [frontiers]}
+        )
+    service.strategy.frontiers.reached.append((1.5, 1.5))  # type: ignore[attr-defined]
+    tick(service, 4, {keys.pose(r): [pose]})
+    reborn = node.build(settings, args)
+    assert reborn.goal_id == service.goal_id and reborn.frontiers_seen
+    assert reborn.supervisor.lookaround_done == service.supervisor.lookaround_done
+    assert reborn.resumed_stamp_s == 2.0
+    assert (1.5, 1.5) in reborn.strategy.frontiers.reached  # type: ignore[attr-defined]
+    # Another strategy's memory is not taken.
+    other = node.build(settings, argparse.Namespace(strategy="fuel", house="two_room"))
+    assert other.resumed_stamp_s is None
