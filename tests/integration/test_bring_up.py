@@ -172,12 +172,6 @@ def test_help_documents_the_options() -> None:
         assert option in out
 
 
-def test_realtime_mode_completes_the_mission() -> None:
-    run = coexplore_up("--clock", "realtime", "--rate", "3", "--seed", "1")
-    assert run.returncode == 0, run.stdout[-4000:]
-    assert "clock realtime" in run.stdout and "outcome     ACCEPTED" in run.stdout
-
-
 def test_garbage_on_the_bus_is_counted_and_the_run_goes_on() -> None:
     import asyncio
 
@@ -239,7 +233,7 @@ def test_a_bad_mission_is_rejected_before_anything_starts(tmp_path: Path) -> Non
     assert "started" not in run.stdout
 
 
-def test_split_across_two_launchers_gives_the_same_episode() -> None:
+def test_split_across_two_launchers_gives_the_same_episode(one_process_digest: str) -> None:
     """`--only` on two "machines" (two launchers sharing one router), as in the README."""
     port, vlm_port = free_port(), free_port()
     robot = start_up(
@@ -262,10 +256,7 @@ def test_split_across_two_launchers_gives_the_same_episode() -> None:
         robot_out = robot.communicate(timeout=120)[0]
     assert robot.returncode == 0, robot_out[-3000:]
     assert gpu_box.returncode == 0, gpu_box.stdout[-3000:]
-    assert digest(robot_out) == digest(gpu_box.stdout)
-    in_process = run_in_process(seed=0)
-    assert in_process.summary is not None
-    assert digest(robot_out) == in_process.summary.trajectory_sha256
+    assert digest(robot_out) == digest(gpu_box.stdout) == one_process_digest
 
 
 def _gone(pid: int) -> bool:

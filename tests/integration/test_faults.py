@@ -27,18 +27,26 @@ STARTED = re.compile(r"^(\w+)\s+\| started: .* \(pid (\d+)\)$")
 class Launcher:
     """``coexplore up`` in the background; its output read line by line as it comes."""
 
-    def __init__(self, state_dir: Path, *extra: str) -> None:
+    def __init__(
+        self,
+        state_dir: Path,
+        *extra: str,
+        netns: str | None = None,
+        port: int | None = None,
+        vlm_port: int | None = None,
+    ) -> None:
         self.state_dir = state_dir
         self.proc = subprocess.Popen(
             [
+                *(["ip", "netns", "exec", netns] if netns else []),
                 sys.executable,
                 "-m",
                 "services.launcher.cli",
                 "up",
                 "--port",
-                str(free_port()),
+                str(port or free_port()),
                 "--vlm-port",
-                str(free_port()),
+                str(vlm_port or free_port()),
                 "--state-dir",
                 str(state_dir),
                 *extra,
@@ -170,3 +178,21 @@ def test_a_dead_simulator_ends_the_run_and_the_summary_says_why(tmp_path: Path) 
     assert re.search(
         r"failure     sim_bridge killed by SIGKILL: not restarted, the simulated world", output
     ), output[-3000:]
+
+
+def test_in_real_time_a_killed_planner_comes_back_and_the_mission_is_accomplished(
+    tmp_path: Path,
+) -> None:
+    up = Launcher(tmp_path, "--clock", "realtime", "--rate", "3", "--seed", "1")
+    try:
+        up.wait_line(r"^planner\s+\| started")
+        up.wait_sim_time(8.0)
+        mark = up.kill("planner")
+        restarted = up.wait_line(r"^planner\s+\| started", mark)
+        up.wait_line(RESUMED["planner"], restarted)
+        output = up.finish()
+    finally:
+        up.close()
+    assert up.proc.returncode == 0, output[-3000:]
+    assert "clock realtime" in output and "outcome     ACCEPTED" in output
+    assert "restarted   planner x1: killed by SIGKILL" in output
