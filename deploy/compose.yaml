@@ -15,6 +15,10 @@ x-service: &service
     dockerfile: deploy/Dockerfile
   init: true
   stop_grace_period: 10s
+  # A service that dies is started again, with Docker's doubling back-off (as
+  # `coexplore up --restarts` does); it joins the running episode and resumes its state
+  # from the state volume.
+  restart: on-failure
   volumes: &volumes
     # Your missions and houses (read-only), and the state services resume from.
     - ${COEXPLORE_MISSIONS_DIR:-../missions}:/app/missions:ro
@@ -82,6 +86,8 @@ services:
   # The clock master: its exit code is the episode's outcome (--exit-code-from sim_bridge).
   sim_bridge:
     <<: *service
+    # Not restarted: the simulated world is not persisted; the episode ends with it.
+    restart: "no"
     command: ["python", "-m", "services.sim_bridge", "--house", "${COEXPLORE_HOUSE:-two_room}"]
     depends_on:
       router:

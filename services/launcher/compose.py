@@ -2,7 +2,8 @@
 
 Only what the launcher needs: YAML merge keys (resolved by the YAML loader), variable
 interpolation (``${VAR}``, ``${VAR:-default}``, ``${VAR-default}``, ``$$``), and per
-service the command, environment, ``depends_on`` conditions, healthcheck and profiles (a
+service the command, environment, ``depends_on`` conditions, healthcheck, restart policy
+(whether the launcher's supervisor may start it again) and profiles (a
 service with profiles is optional: it runs only when one of them is active, or when it is
 asked for by name, as ``docker compose --profile P`` does).
 """
@@ -66,10 +67,23 @@ class ServiceSpec:
     depends_on: dict[str, str] = field(default_factory=dict)
     healthcheck: Healthcheck | None = None
     profiles: tuple[str, ...] = ()
+    #: compose ``restart``: "no" (the default), "on-failure", "always", "unless-stopped".
+    restart: str = "no"
+
+    @property
+    def restartable(self) -> bool:
+        return self.restart != "no"
 
     def enabled(self, active_profiles: frozenset[str]) -> bool:
         """Whether the service runs with these profiles active (always, without profiles)."""
         return not self.profiles or bool(active_profiles & set(self.profiles))
+
+
+def _restart(name: str, raw: Any) -> str:
+    value = "no" if raw is False else str(raw)
+    if value.split(":")[0] not in ("no", "on-failure", "always", "unless-stopped"):
+        raise ComposeError(f"service {name}: restart {raw!r} is not a compose restart policy")
+    return value
 
 
 def _profiles(name: str, raw: Any) -> tuple[str, ...]:
@@ -157,6 +171,7 @@ def load_compose(path: Path, env: Mapping[str, str]) -> dict[str, ServiceSpec]:
             depends_on=_depends_on(name, raw.get("depends_on")),
             healthcheck=health,
             profiles=_profiles(name, raw.get("profiles")),
+            restart=_restart(name, raw.get("restart", "no")),
         )
     for spec in specs.values():
         for dep in spec.depends_on:

@@ -1,16 +1,17 @@
 """The launcher's supervision policy: which service that dies is started again, when,
 and how often (ARCHITECTURE.md §8 "Faults").
 
-A service that exits while the episode runs (a crash, an OOM kill, ``kill -9``) is
-started again after a back-off that doubles with each restart of that service, up to
+A service whose compose ``restart`` policy allows it (``deploy/compose.yaml``) and that
+exits while the episode runs (a crash, an OOM kill, ``kill -9``) is started again after a
+back-off that doubles with each restart of that service, up to
 ``max_restarts`` times per service; beyond that the run breaks as it would without
 supervision. A restarted lockstep participant joins the running episode at the tick the
 simulator is stalled on (``common.bus.runtime``) and resumes its own state from the
 state directory: mapping its grid and scan journal, mission its DFA state and dwell
 progress, planner its strategy's memory, perception its scene graph. The simulator
-(``sim_bridge``) is not restarted: the world it simulates (the robot's pose, the ground
-truth of the episode) is not persisted, so the episode cannot go on without it; the
-summary says so.
+(``sim_bridge``, ``restart: "no"``) is not restarted: the world it simulates (the robot's
+pose, the ground truth of the episode) is not persisted, so the episode cannot go on
+without it; the summary says so.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from __future__ import annotations
 import signal
 from dataclasses import dataclass, field
 
-#: Services whose death ends the episode: what they hold is not persisted.
-NOT_RESTARTABLE = {
+#: Why a service is not restarted (its compose file says ``restart: "no"``).
+WHY_NOT_RESTARTED = {
     "sim_bridge": "the simulated world (the robot's pose, the episode's ground truth) is "
     "not persisted, so the episode cannot go on without it",
 }
@@ -58,11 +59,15 @@ class RestartPolicy:
     def count(self, service: str) -> int:
         return sum(1 for r in self.done if r.service == service)
 
-    def decide(self, service: str, code: int, at_s: float) -> Restart | str:
-        """A :class:`Restart` to carry out, or why the service is not started again."""
+    def decide(
+        self, service: str, code: int, at_s: float, *, restartable: bool = True
+    ) -> Restart | str:
+        """A :class:`Restart` to carry out, or why the service is not started again
+        (``restartable``: its compose restart policy allows it)."""
         cause = describe_exit(code)
-        if service in NOT_RESTARTABLE:
-            return f"{service} {cause}: not restarted, {NOT_RESTARTABLE[service]}"
+        if not restartable:
+            why = WHY_NOT_RESTARTED.get(service, 'its compose restart policy is "no"')
+            return f"{service} {cause}: not restarted, {why}"
         k = self.count(service)
         if k >= self.max_restarts:
             limit = f"after {k} restart{'s' if k != 1 else ''}" if k else "restarts are off"

@@ -423,7 +423,12 @@ class Launcher:
         outcome = name == "sim_bridge" and code == 1
         over = self.summary is not None or self.interrupted
         if code != 0 and not outcome and not self._stopping and not over:
-            decision = self.restarts.decide(name, code, time.monotonic() - self._started_s)
+            decision = self.restarts.decide(
+                name,
+                code,
+                time.monotonic() - self._started_s,
+                restartable=self.children[name].spec.restartable,
+            )
             if isinstance(decision, Restart):
                 self._tasks.append(asyncio.create_task(self._restart(decision)))
             else:

@@ -13,7 +13,8 @@ degrades perception (frames dropped and counted, health ``degraded``), never the
 **Persistence.** With ``settings.state_dir`` set, the scene graph under construction (the
 prototypes, L_rel, the last keyframe) is saved every ``STATE_PERIOD_S`` of sim time
 (``common/statefile.py``); a perception service restarted in the same episode resumes from
-it and loses at most the keyframes of that period.
+it and loses at most the keyframes of that period. A saved graph later than the first tick
+it sees is another episode's (the clock started again): it is dropped.
 """
 
 from __future__ import annotations
@@ -132,10 +133,11 @@ class PerceptionService:
             else None
         )
         self._saved_s: float | None = None
-        self._resume()
+        self._saved_memory: dict[str, object] | None = None
+        self._load_memory()
 
     # -- persistence ---------------------------------------------------------------------
-    def _resume(self) -> None:
+    def _load_memory(self) -> None:
         resumed = self.state_file.load() if self.state_file is not None else None
         if resumed is None:
             return
@@ -143,14 +145,29 @@ class PerceptionService:
         if not isinstance(memory, dict) or not isinstance(memory.get("builder"), SceneGraphBuilder):
             log.warning("%s is not a scene graph's state; starting afresh", self.state_file)
             return
-        self.builder = memory["builder"]
-        self._related_tries = Counter(memory.get("related_tries", {}))
-        self._last_keyframe = memory.get("last_keyframe")
-        self.counters.update(memory.get("counters", {}))
-        self._saved_s = resumed.stamp_s
+        self._saved_memory, self._saved_s = memory, resumed.stamp_s
+
+    def _resume(self, stamp_s: float) -> None:
+        """At the first tick: take the saved graph if it is of this episode's past."""
+        memory, saved_s = self._saved_memory, self._saved_s
+        self._saved_memory = None
+        if memory is None or saved_s is None:
+            return
+        if stamp_s + 1e-6 < saved_s:
+            log.info("saved graph of %.1f s, clock at %.1f s: a new episode", saved_s, stamp_s)
+            self._saved_s = None
+            return
+        builder, tries, last, counters = (
+            memory.get(k) for k in ("builder", "related_tries", "last_keyframe", "counters")
+        )
+        assert isinstance(builder, SceneGraphBuilder)
+        self.builder = builder
+        self._related_tries = Counter(tries if isinstance(tries, dict) else {})
+        self._last_keyframe = last if isinstance(last, Viewpoint) else None
+        self.counters.update(counters if isinstance(counters, dict) else {})
         log.info(
             "resumed the scene graph of %.1f s (%d prototypes)",
-            resumed.stamp_s,
+            saved_s,
             len(self.builder.to_message(Header(robot_id=self.robot, stamp_s=0, seq=0)).objects),
         )
 
@@ -190,6 +207,8 @@ class PerceptionService:
         return status, detail
 
     async def on_tick(self, ctx: TickContext) -> None:
+        if self._saved_memory is not None:
+            self._resume(ctx.stamp_s)
         self._stamp_s = ctx.stamp_s
         self._tick = ctx.tick
         pose = ctx.latest(keys.pose(self.robot))

@@ -11,7 +11,8 @@ inputs (the strategy's memory, e.g. used-up frontiers and visited clusters; the
 supervisor's; the current goal and its id) is saved after every planning cycle
 (``common/statefile.py``). A planner restarted in the same episode resumes from it; its
 inputs come again from the bus (a grid snapshot every ``grid.snapshot_period_s``, the
-DFA every ``DFA_REPEAT_TICKS``).
+DFA every ``DFA_REPEAT_TICKS``). A saved memory later than the first tick it sees is
+another episode's (the clock started again): it is dropped.
 """
 
 from __future__ import annotations
@@ -130,7 +131,8 @@ class PlannerService:
             else None
         )
         self.resumed_stamp_s: float | None = None
-        self._resume()
+        self._saved_memory: dict[str, object] | None = None
+        self._load_memory()
 
     # -- persistence ---------------------------------------------------------------
     #: What is saved: the memory a restarted planner cannot get again from its inputs.
@@ -148,7 +150,7 @@ class PlannerService:
         "frontiers_seen",
     )
 
-    def _resume(self) -> None:
+    def _load_memory(self) -> None:
         resumed = self.state_file.load() if self.state_file is not None else None
         if resumed is None:
             return
@@ -156,12 +158,23 @@ class PlannerService:
         if not isinstance(memory, dict) or type(memory.get("strategy")) is not type(self.strategy):
             log.warning("%s holds another strategy's memory; starting afresh", self.state_file)
             return
+        self._saved_memory, self.resumed_stamp_s = memory, resumed.stamp_s
+
+    def _resume(self, stamp_s: float) -> None:
+        """At the first tick: take the saved memory if it is of this episode's past."""
+        memory, saved_s = self._saved_memory, self.resumed_stamp_s
+        self._saved_memory = None
+        if memory is None or saved_s is None:
+            return
+        if stamp_s + 1e-6 < saved_s:
+            log.info("saved memory of %.1f s, clock at %.1f s: a new episode", saved_s, stamp_s)
+            self.resumed_stamp_s = None
+            return
         for name in self.MEMORY:
             if name in memory:
                 setattr(self, name, memory[name])
         self._oracle = getattr(self.strategy, "oracle", None)
-        self.resumed_stamp_s = resumed.stamp_s
-        log.info("resumed the planner's memory of %.1f s (goal %d)", resumed.stamp_s, self.goal_id)
+        log.info("resumed the planner's memory of %.1f s (goal %d)", saved_s, self.goal_id)
 
     def _save(self, stamp_s: float) -> None:
         if self.state_file is not None:
@@ -207,6 +220,8 @@ class PlannerService:
         return MissionView(self.dfa, q, dict(self.dfa_msg.atom_specs))
 
     async def on_tick(self, ctx: TickContext) -> None:
+        if self._saved_memory is not None:
+            self._resume(ctx.stamp_s)
         await self._plan(ctx)
         self._save(ctx.stamp_s)
 

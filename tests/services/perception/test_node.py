@@ -243,6 +243,8 @@ async def test_a_restarted_perception_resumes_its_scene_graph(
     assert before.objects
     # A new process of the same episode (the first one was killed) finds the fridge again.
     reborn = node.PerceptionService(settings, ["fridge"], VlmClient(VlmParams(url=stub_url)))
+    await reborn.on_tick(_ctx(31, None))  # it joins at 3.1 s: the saved graph is its past
+    await reborn.client.aclose()
     after = reborn.builder.to_message(Header(robot_id=ROBOT, stamp_s=0, seq=0, tick=0))
     assert [o.category for o in after.objects] == [o.category for o in before.objects]
     assert after.related == before.related
@@ -250,4 +252,10 @@ async def test_a_restarted_perception_resumes_its_scene_graph(
     # Another episode's state is not taken.
     other = Settings(state_dir=str(tmp_path), episode_id="ep2")
     fresh = node.PerceptionService(other, ["fridge"], VlmClient(VlmParams(url=stub_url)))
+    await fresh.client.aclose()
     assert not fresh.builder.to_message(Header(robot_id=ROBOT, stamp_s=0, seq=0, tick=0)).objects
+    # Nor the same episode id's when the clock starts again (a new episode).
+    again = node.PerceptionService(settings, ["fridge"], VlmClient(VlmParams(url=stub_url)))
+    await again.on_tick(_ctx(0, None))
+    await again.client.aclose()
+    assert not again.builder.to_message(Header(robot_id=ROBOT, stamp_s=0, seq=0, tick=0)).objects

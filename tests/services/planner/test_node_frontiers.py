@@ -66,10 +66,18 @@ def test_a_restarted_planner_resumes_its_memory(tmp_path: object) -> None:
     service.strategy.frontiers.reached.append((1.5, 1.5))  # type: ignore[attr-defined]
     tick(service, 4, {keys.pose(r): [pose]})
     reborn = node.build(settings, args)
-    assert reborn.goal_id == service.goal_id and reborn.frontiers_seen
-    assert reborn.supervisor.lookaround_done == service.supervisor.lookaround_done
     assert reborn.resumed_stamp_s == 2.0
+    tick(
+        reborn, 5, {keys.grid(r): [grid], keys.pose(r): [pose]}
+    )  # it joins at 2.5 s: the memory is its past
+    assert reborn.goal_id >= service.goal_id and reborn.frontiers_seen
+    assert reborn.supervisor.lookaround_done == service.supervisor.lookaround_done
     assert (1.5, 1.5) in reborn.strategy.frontiers.reached  # type: ignore[attr-defined]
+    # A planner whose first tick is earlier than the memory is in a new episode.
+    fresh = node.build(settings, args)
+    tick(fresh, 0, {keys.grid(r): [grid], keys.pose(r): [pose]})
+    assert fresh.resumed_stamp_s is None
+    assert (1.5, 1.5) not in fresh.strategy.frontiers.reached  # type: ignore[attr-defined]
     # Another strategy's memory is not taken.
     other = node.build(settings, argparse.Namespace(strategy="fuel", house="two_room"))
     assert other.resumed_stamp_s is None
