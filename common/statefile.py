@@ -1,5 +1,5 @@
 """What a service keeps in ``Settings.state_dir`` to resume after a restart
-(ARCHITECTURE.md §8 "Faults"; the launcher's supervisor restarts a service that dies).
+(the launcher's supervisor restarts a service that dies; README "What coexplore up does").
 
 One file per service and robot, ``<state_dir>/<service>_<robot>.state``: a pickle of
 ``{"format", "service", "episode", "stamp_s", "state"}``. It is written to a temporary

@@ -1,5 +1,5 @@
 """The launcher's supervision policy: which service that dies is started again, when,
-and how often (ARCHITECTURE.md §8 "Faults").
+and how often (ARCHITECTURE.md §8 `coexplore up`; README "What coexplore up does").
 
 A service whose compose ``restart`` policy allows it (``deploy/compose.yaml``) and that
 exits while the episode runs (a crash, an OOM kill, ``kill -9``) is started again after a

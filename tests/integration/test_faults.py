@@ -144,8 +144,10 @@ def test_kill_9_of_every_service_in_turn_and_the_mission_is_still_accomplished(
     try:
         up.wait_line(r"^planner\s+\| started")
         at_s = 3.0
+        recovery_s: dict[str, float] = {}
         for victim in ("mapping", "perception", "mission", "planner", "router", "vlm_stub"):
             up.wait_sim_time(at_s)
+            killed = time.monotonic()
             mark = up.kill(victim)
             up.wait_line(rf"^{victim}\s+\| killed by SIGKILL: starting it again", mark)
             restarted = up.wait_line(rf"^{victim}\s+\| started", mark)
@@ -154,7 +156,10 @@ def test_kill_9_of_every_service_in_turn_and_the_mission_is_still_accomplished(
                 up.wait_line(RESUMED[victim], restarted)
             elif victim == "router":
                 up.wait_line(r"^router\s.*zenoh router listening", restarted)
+            recovery_s[victim] = time.monotonic() - killed
             at_s = up.sim_time_s() + 3.0
+        # Kill to back in the episode (joined and resumed) [s of wall time], for the record.
+        print("recovery after kill -9:", {k: round(v, 1) for k, v in recovery_s.items()})
         output = up.finish()
     finally:
         up.close()

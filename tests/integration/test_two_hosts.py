@@ -1,4 +1,4 @@
-"""The stack as two hosts on one machine (ARCHITECTURE.md §8 "Deployment"): two network
+"""The stack as two hosts on one machine (README "Across machines"): two network
 namespaces joined by a veth pair, a zenoh router in each; perception and the VLM on the
 "GPU box", the simulator, mapping, mission and planner on the "robot". The episode is the
 one a single process gives (same trajectory digest), also when the link between the two
