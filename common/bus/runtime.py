@@ -26,7 +26,10 @@ messages of the tick it joins at (``since`` < seq <= ``published`` of the produc
 watermark); what was published earlier is gone (the service resumes its own state from
 its state file). A participant that sees tick 0 first starts as always.
 
-In real time every service runs ``on_tick`` on a wall-clock timer with whatever arrived.
+In real time every service runs ``on_tick`` on a wall-clock timer with whatever arrived,
+from the master's first clock tick on; its stamps follow the master's clock (the sim time
+of the newest tick plus the wall time since, times the rate), so a service restarted
+mid-episode keeps the episode's time base.
 
 Nothing a sender chooses is trusted blindly. Messages of another episode
 (``Header.episode``) are dropped. Sequence numbers are kept per publisher
@@ -178,6 +181,8 @@ class ServiceRuntime:
         self._watermarks: dict[str, dict[int, tuple[str, dict[str, int], dict[str, int]]]] = {}
         #: The tick a participant joined a running episode at (None: it started at 0).
         self.joined_at: int | None = None
+        #: Real time: the master's newest clock stamp [s] and when it arrived (monotonic).
+        self._clock_ref: tuple[float, float] | None = None
         #: The lockstep set (the clock master and the participants); settings are frozen.
         self._gated_producers = frozenset({CLOCK_MASTER, *settings.clock.participants})
         self._lockstep = settings.clock.mode == "lockstep"
@@ -394,6 +399,10 @@ class ServiceRuntime:
                     await self._resend()
                     if msg.tick <= self._handled_tick:
                         continue
+                if not self._lockstep and (
+                    self._clock_ref is None or msg.header.stamp_s > self._clock_ref[0]
+                ):
+                    self._clock_ref = (msg.header.stamp_s, time.monotonic())
                 if self._file_tick(msg):
                     self._changed.set()
             except Exception:
@@ -761,14 +770,25 @@ class ServiceRuntime:
     async def _run_realtime(self) -> RunResult:
         clock = self.settings.clock
         period_s = max(1, self.service.period_ticks) * clock.dt_s / clock.realtime_rate
+        if not self.is_master:
+            # Nothing to do before the robot's clock runs; then its time base.
+            while self._clock_ref is None and not self._stop.is_set():
+                self._changed.clear()
+                if self._clock_ref is None:
+                    await self._changed.wait()
         start = time.monotonic()
         last = start
         tick = 0
+        stamp_s = 0.0
         while not self._stop.is_set():
             now = time.monotonic()
             dt_s = (now - last) * clock.realtime_rate
             last = now
-            stamp_s = (now - start) * clock.realtime_rate
+            if self._clock_ref is None:
+                stamp_s = (now - start) * clock.realtime_rate
+            else:
+                ref_s, ref_wall = self._clock_ref
+                stamp_s = max(stamp_s, ref_s + (now - ref_wall) * clock.realtime_rate)
             # In real time ``tick`` counts this service's own cycles.
             ctx = await self._run_tick(
                 tick * max(1, self.service.period_ticks), stamp_s, dt_s if tick else 0.0

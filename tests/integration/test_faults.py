@@ -107,6 +107,13 @@ class Launcher:
             # The state file is polled: the mission writes it every tick, it signals nothing.
             threading.Event().wait(0.2)
 
+    def wait_file(self, name: str, timeout_s: float = 60.0) -> None:
+        """Until ``name`` exists in the state directory (polled: files signal nothing)."""
+        deadline = time.monotonic() + timeout_s
+        while not (self.state_dir / name).exists():
+            assert time.monotonic() < deadline, f"{name} never written"
+            threading.Event().wait(0.2)
+
     def kill(self, service: str) -> int:
         """kill -9 the service's current process; the output index at that moment."""
         with self._changed:
@@ -185,19 +192,28 @@ def test_a_dead_simulator_ends_the_run_and_the_summary_says_why(tmp_path: Path) 
     ), output[-3000:]
 
 
-def test_in_real_time_a_killed_planner_comes_back_and_the_mission_is_accomplished(
+def test_in_real_time_killed_services_come_back_and_the_mission_is_accomplished(
     tmp_path: Path,
 ) -> None:
     up = Launcher(tmp_path, "--clock", "realtime", "--rate", "3", "--seed", "1")
     try:
         up.wait_line(r"^planner\s+\| started")
-        up.wait_sim_time(8.0)
-        mark = up.kill("planner")
-        restarted = up.wait_line(r"^planner\s+\| started", mark)
-        up.wait_line(RESUMED["planner"], restarted)
+        for victim, state in (
+            ("planner", "planner_robot1.state"),
+            ("mission", "mission_robot1.json"),
+        ):
+            # In real time the clock does not wait for a service: kill it once it has
+            # saved its state, a few seconds of sim time into its work.
+            up.wait_sim_time(up.sim_time_s() + 5.0)
+            up.wait_file(state)
+            mark = up.kill(victim)
+            restarted = up.wait_line(rf"^{victim}\s+\| started", mark)
+            up.wait_line(RESUMED[victim], restarted)
         output = up.finish()
     finally:
         up.close()
     assert up.proc.returncode == 0, output[-3000:]
     assert "clock realtime" in output and "outcome     ACCEPTED" in output
     assert "restarted   planner x1: killed by SIGKILL" in output
+    assert "restarted   mission x1: killed by SIGKILL" in output
+    assert "a new episode" not in output  # both resumed on the robot's clock
