@@ -3,9 +3,11 @@
 
 One file per service and robot, ``<state_dir>/<service>_<robot>.state``: a pickle of
 ``{"format", "service", "episode", "stamp_s", "state"}``. It is written to a temporary
-file, flushed to disk and renamed over the old one, so a kill during a write leaves the
-previous file whole; it is read back only for the same service and episode (an empty
-episode id, a service started by hand, matches any).
+file and renamed over the old one, so a process killed during a write leaves the previous
+file whole (as the mapping and mission files; a power cut is not guarded against); a
+state unchanged since the last write is not written again. It is read back only for the
+same service and episode (an empty episode id, a service started by hand, matches any),
+and taken (:class:`PendingResume`) only if it is of the past of the episode running now.
 
 Pickle runs code on load: the state directory is the robot's own (``coexplore up``
 creates it private to the user; compose mounts a named volume), never a shared or
@@ -44,26 +46,29 @@ class StateFile:
         self.path = Path(state_dir) / f"{service}_{robot_id}.state"
         self.service = service
         self.episode = episode
+        self._written: bytes | None = None
 
     def save(self, state: Any, stamp_s: float) -> None:
-        """Write ``state`` (picklable) atomically."""
+        """Write ``state`` (picklable) atomically, unless it is what was written last
+        (the file then keeps the stamp at which the state was last different)."""
+        pickled = pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+        if pickled == self._written:
+            return
         payload = pickle.dumps(
             {
                 "format": STATE_FORMAT,
                 "service": self.service,
                 "episode": self.episode,
                 "stamp_s": float(stamp_s),
-                "state": state,
+                "state": pickled,
             },
             protocol=pickle.HIGHEST_PROTOCOL,
         )
         self.path.parent.mkdir(parents=True, exist_ok=True)
         tmp = self.path.with_name(self.path.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            fh.write(payload)
-            fh.flush()
-            os.fsync(fh.fileno())
+        tmp.write_bytes(payload)
         os.replace(tmp, self.path)
+        self._written = pickled
 
     def load(self) -> Resumed | None:
         """The saved state of this service and episode, or None (nothing saved, another
@@ -80,7 +85,37 @@ class StateFile:
             if self.episode and saved and saved != self.episode:
                 log.info("%s holds episode %s's state; starting afresh", self.path, saved)
                 return None
-            return Resumed(data["state"], float(data["stamp_s"]))
+            return Resumed(pickle.loads(data["state"]), float(data["stamp_s"]))
         except Exception as exc:  # a corrupt or foreign file: start afresh, say why
             log.warning("cannot resume from %s (%s); starting afresh", self.path, exc)
             return None
+
+
+class PendingResume:
+    """A state read at start-up, held until the service's first tick: taken then only if
+    it is of this episode's past. A saved stamp later than the first tick's means the clock
+    started again (a new episode on a reused state directory): the state is dropped."""
+
+    def __init__(self, saved: Resumed | None, what: str) -> None:
+        self.saved = saved
+        self.what = what
+
+    @property
+    def stamp_s(self) -> float | None:
+        """The sim time [s] the held state was saved at (None: nothing held)."""
+        return self.saved.stamp_s if self.saved is not None else None
+
+    def take(self, first_stamp_s: float) -> Any | None:
+        """The held state for a first tick at ``first_stamp_s`` [s], or None; held once."""
+        saved, self.saved = self.saved, None
+        if saved is None:
+            return None
+        if first_stamp_s + 1e-6 < saved.stamp_s:
+            log.info(
+                "saved %s of %.1f s, clock at %.1f s: a new episode, starting afresh",
+                self.what,
+                saved.stamp_s,
+                first_stamp_s,
+            )
+            return None
+        return saved.state

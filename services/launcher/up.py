@@ -234,6 +234,7 @@ class Launcher:
         self._bus: Bus | None = None
         self._tasks: list[asyncio.Task[None]] = []
         self.restarts = RestartPolicy(max_restarts=args.restarts)
+        #: The services' environment (set once the inputs are checked; restarts reuse it).
         self._env: dict[str, str] = {}
         self._started_s = time.monotonic()
 
@@ -386,7 +387,6 @@ class Launcher:
 
     # --------------------------------------------------------------- processes
     async def start(self, spec: ServiceSpec, env: dict[str, str]) -> None:
-        self._env = env
         command = list(spec.command)
         if command and command[0] in ("python", "python3"):
             command[0] = sys.executable
@@ -583,7 +583,7 @@ class Launcher:
                 if not self.args.episode and not self.args.connect:
                     # One id per run: an orphan of an earlier run cannot feed this one.
                     self.args.episode = secrets.token_hex(6)
-                env = self.environment(state_dir)
+                env = self._env = self.environment(state_dir)
                 self.check_environment(env)
                 specs = load_compose(self.args.compose, env)
                 names = self.selected(specs)

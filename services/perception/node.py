@@ -48,7 +48,7 @@ from common.scene.labels import ROOM_TYPES
 from common.scene.params import BoxMode, ServerKind, VlmParams
 from common.scene.scene_graph import SceneGraphBuilder
 from common.settings import Settings
-from common.statefile import StateFile
+from common.statefile import PendingResume, Resumed, StateFile
 from services.perception.vlm_client import VlmClient
 
 log = logging.getLogger(__name__)
@@ -132,39 +132,35 @@ class PerceptionService:
             if settings.state_dir
             else None
         )
+        #: Sim time [s] of the last save (None: not saved yet).
         self._saved_s: float | None = None
-        self._saved_memory: dict[str, object] | None = None
-        self._load_memory()
+        self._pending = PendingResume(self._load_memory(), "scene graph")
 
     # -- persistence ---------------------------------------------------------------------
-    def _load_memory(self) -> None:
+    def _load_memory(self) -> Resumed | None:
         resumed = self.state_file.load() if self.state_file is not None else None
         if resumed is None:
-            return
+            return None
         memory = resumed.state
         if not isinstance(memory, dict) or not isinstance(memory.get("builder"), SceneGraphBuilder):
             log.warning("%s is not a scene graph's state; starting afresh", self.state_file)
-            return
-        self._saved_memory, self._saved_s = memory, resumed.stamp_s
+            return None
+        return resumed
 
     def _resume(self, stamp_s: float) -> None:
         """At the first tick: take the saved graph if it is of this episode's past."""
-        memory, saved_s = self._saved_memory, self._saved_s
-        self._saved_memory = None
-        if memory is None or saved_s is None:
+        saved_s = self._pending.stamp_s
+        memory = self._pending.take(stamp_s)
+        if memory is None:
             return
-        if stamp_s + 1e-6 < saved_s:
-            log.info("saved graph of %.1f s, clock at %.1f s: a new episode", saved_s, stamp_s)
-            self._saved_s = None
-            return
-        builder, tries, last, counters = (
-            memory.get(k) for k in ("builder", "related_tries", "last_keyframe", "counters")
+        self.builder = memory["builder"]
+        tries, last, counters = (
+            memory.get(k) for k in ("related_tries", "last_keyframe", "counters")
         )
-        assert isinstance(builder, SceneGraphBuilder)
-        self.builder = builder
         self._related_tries = Counter(tries if isinstance(tries, dict) else {})
         self._last_keyframe = last if isinstance(last, Viewpoint) else None
         self.counters.update(counters if isinstance(counters, dict) else {})
+        self._saved_s = saved_s
         log.info(
             "resumed the scene graph of %.1f s (%d prototypes)",
             saved_s,
@@ -207,7 +203,7 @@ class PerceptionService:
         return status, detail
 
     async def on_tick(self, ctx: TickContext) -> None:
-        if self._saved_memory is not None:
+        if self._pending.saved is not None:
             self._resume(ctx.stamp_s)
         self._stamp_s = ctx.stamp_s
         self._tick = ctx.tick

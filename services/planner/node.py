@@ -44,7 +44,7 @@ from common.msgs import (
     SceneGraph,
 )
 from common.settings import Settings
-from common.statefile import StateFile
+from common.statefile import PendingResume, Resumed, StateFile
 from common.world.load import episode_house
 from services.planner.geometry import GeometryCache, PlanningGeometry
 from services.planner.strategies.base import Circle, Strategy, Waypoint
@@ -130,9 +130,9 @@ class PlannerService:
             if settings.state_dir
             else None
         )
-        self.resumed_stamp_s: float | None = None
-        self._saved_memory: dict[str, object] | None = None
-        self._load_memory()
+        self._pending = PendingResume(self._load_memory(), "planner memory")
+        #: The sim time [s] of the memory resumed or held for the first tick (None: none).
+        self.resumed_stamp_s = self._pending.stamp_s
 
     # -- persistence ---------------------------------------------------------------
     #: What is saved: the memory a restarted planner cannot get again from its inputs.
@@ -150,31 +150,29 @@ class PlannerService:
         "frontiers_seen",
     )
 
-    def _load_memory(self) -> None:
+    def _load_memory(self) -> Resumed | None:
         resumed = self.state_file.load() if self.state_file is not None else None
         if resumed is None:
-            return
+            return None
         memory = resumed.state
         if not isinstance(memory, dict) or type(memory.get("strategy")) is not type(self.strategy):
             log.warning("%s holds another strategy's memory; starting afresh", self.state_file)
-            return
-        self._saved_memory, self.resumed_stamp_s = memory, resumed.stamp_s
+            return None
+        return resumed
 
     def _resume(self, stamp_s: float) -> None:
         """At the first tick: take the saved memory if it is of this episode's past."""
-        memory, saved_s = self._saved_memory, self.resumed_stamp_s
-        self._saved_memory = None
-        if memory is None or saved_s is None:
-            return
-        if stamp_s + 1e-6 < saved_s:
-            log.info("saved memory of %.1f s, clock at %.1f s: a new episode", saved_s, stamp_s)
+        memory = self._pending.take(stamp_s)
+        if memory is None:
             self.resumed_stamp_s = None
             return
         for name in self.MEMORY:
             if name in memory:
                 setattr(self, name, memory[name])
         self._oracle = getattr(self.strategy, "oracle", None)
-        log.info("resumed the planner's memory of %.1f s (goal %d)", saved_s, self.goal_id)
+        log.info(
+            "resumed the planner's memory of %.1f s (goal %d)", self.resumed_stamp_s, self.goal_id
+        )
 
     def _save(self, stamp_s: float) -> None:
         if self.state_file is not None:
@@ -220,7 +218,7 @@ class PlannerService:
         return MissionView(self.dfa, q, dict(self.dfa_msg.atom_specs))
 
     async def on_tick(self, ctx: TickContext) -> None:
-        if self._saved_memory is not None:
+        if self._pending.saved is not None:
             self._resume(ctx.stamp_s)
         await self._plan(ctx)
         self._save(ctx.stamp_s)

@@ -44,3 +44,14 @@ def test_another_episode_or_service_or_a_corrupt_file_starts_afresh(tmp_path: Pa
     assert StateFile(tmp_path, "perception", "robot1", "ep1").load() is None
     os.replace(tmp_path / "planner_robot1.state", tmp_path / "mapping_robot1.state")
     assert StateFile(tmp_path, "mapping", "robot1", "ep1").load() is None
+
+
+def test_an_unchanged_state_is_not_written_again(tmp_path: Path) -> None:
+    store = StateFile(tmp_path, "planner", "robot1", "ep1")
+    store.save({"goal_id": 7}, 1.0)
+    store.save({"goal_id": 7}, 2.0)  # nothing new: the file keeps the first stamp
+    resumed = StateFile(tmp_path, "planner", "robot1", "ep1").load()
+    assert resumed is not None and resumed.stamp_s == 1.0
+    store.save({"goal_id": 8}, 3.0)
+    resumed = StateFile(tmp_path, "planner", "robot1", "ep1").load()
+    assert resumed is not None and (resumed.state, resumed.stamp_s) == ({"goal_id": 8}, 3.0)

@@ -52,11 +52,16 @@ def coexplore_up(*extra: str, timeout_s: float = 240) -> subprocess.CompletedPro
 
 
 def start_up(
-    *extra: str, port: int | None = None, vlm_port: int | None = None
+    *extra: str,
+    port: int | None = None,
+    vlm_port: int | None = None,
+    netns: str | None = None,
 ) -> subprocess.Popen[str]:
-    """`coexplore up` in the background, output (stdout and stderr) on a pipe."""
+    """`coexplore up` in the background (in network namespace ``netns`` if given),
+    output (stdout and stderr) on a pipe."""
     return subprocess.Popen(
         [
+            *(["ip", "netns", "exec", netns] if netns else []),
             sys.executable,
             "-m",
             "services.launcher.cli",

@@ -9,15 +9,13 @@ import json
 import os
 import re
 import signal
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from tests.integration.test_bring_up import REPO, free_port
+from tests.integration.test_bring_up import start_up
 
 pytestmark = [pytest.mark.e2e, pytest.mark.zenoh, pytest.mark.slow]
 
@@ -36,25 +34,8 @@ class Launcher:
         vlm_port: int | None = None,
     ) -> None:
         self.state_dir = state_dir
-        self.proc = subprocess.Popen(
-            [
-                *(["ip", "netns", "exec", netns] if netns else []),
-                sys.executable,
-                "-m",
-                "services.launcher.cli",
-                "up",
-                "--port",
-                str(port or free_port()),
-                "--vlm-port",
-                str(vlm_port or free_port()),
-                "--state-dir",
-                str(state_dir),
-                *extra,
-            ],
-            cwd=REPO,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
+        self.proc = start_up(
+            "--state-dir", str(state_dir), *extra, port=port, vlm_port=vlm_port, netns=netns
         )
         self.lines: list[str] = []
         self.pids: dict[str, int] = {}

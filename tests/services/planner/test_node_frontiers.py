@@ -32,15 +32,21 @@ def tick(service: node.PlannerService, n: int, inbox: dict) -> Plan:  # type: ig
     return plans[0]
 
 
-def test_no_frontier_list_yet_is_not_a_house_explored() -> None:
-    service = node.build(Settings(), argparse.Namespace(strategy="coexplore", house="two_room"))
-    service.supervisor.lookaround_done = True
-    r = service.robot
-    header = Header(robot_id=r, stamp_s=0.0, seq=0)
+def free_room(robot: str) -> tuple[Header, GridSnapshot, PoseStamped]:
+    """A 2 m x 2 m free grid and the robot at its centre."""
+    header = Header(robot_id=robot, stamp_s=0.0, seq=0)
     cells = np.zeros((40, 40), np.int8)
     info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=40, cols=40)
     grid = GridSnapshot(header=header, info=info, cells=NDArray.from_array(cells))
     pose = PoseStamped(header=header, pose=Pose2D(x_m=1.0, y_m=1.0, yaw_rad=0.0))
+    return header, grid, pose
+
+
+def test_no_frontier_list_yet_is_not_a_house_explored() -> None:
+    service = node.build(Settings(), argparse.Namespace(strategy="coexplore", house="two_room"))
+    service.supervisor.lookaround_done = True
+    r = service.robot
+    header, grid, pose = free_room(r)
     plan = tick(service, 1, {keys.grid(r): [grid], keys.pose(r): [pose]})
     assert not plan.exploration_done  # mapping has said nothing yet
     empty = FrontierList(header=header, frontiers=())
@@ -53,11 +59,7 @@ def test_a_restarted_planner_resumes_its_memory(tmp_path: object) -> None:
     args = argparse.Namespace(strategy="coexplore", house="two_room")
     service = node.build(settings, args)
     r = service.robot
-    header = Header(robot_id=r, stamp_s=0.0, seq=0)
-    cells = np.zeros((40, 40), np.int8)
-    info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=40, cols=40)
-    grid = GridSnapshot(header=header, info=info, cells=NDArray.from_array(cells))
-    pose = PoseStamped(header=header, pose=Pose2D(x_m=1.0, y_m=1.0, yaw_rad=0.0))
+    header, grid, pose = free_room(r)
     frontiers = FrontierList(header=header, frontiers=())
     for n in range(1, 4):
         tick(
@@ -67,9 +69,8 @@ def test_a_restarted_planner_resumes_its_memory(tmp_path: object) -> None:
     tick(service, 4, {keys.pose(r): [pose]})
     reborn = node.build(settings, args)
     assert reborn.resumed_stamp_s == 2.0
-    tick(
-        reborn, 5, {keys.grid(r): [grid], keys.pose(r): [pose]}
-    )  # it joins at 2.5 s: the memory is its past
+    # It joins at 2.5 s: the memory is its past.
+    tick(reborn, 5, {keys.grid(r): [grid], keys.pose(r): [pose]})
     assert reborn.goal_id >= service.goal_id and reborn.frontiers_seen
     assert reborn.supervisor.lookaround_done == service.supervisor.lookaround_done
     assert (1.5, 1.5) in reborn.strategy.frontiers.reached  # type: ignore[attr-defined]
