@@ -4,7 +4,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PYTHON="${PYTHON:-python3}"
-APT_PACKAGES=(mona)   # MONA: the LTLf2DFA oracle the test suite compares against
+APT_PACKAGES=(mona iproute2 nftables)   # MONA: the LTLf2DFA oracle; ip netns and nft: the two-hosts tests
 
 missing=()
 for pkg in "${APT_PACKAGES[@]}"; do

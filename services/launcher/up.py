@@ -698,18 +698,35 @@ class Launcher:
         print("\n".join(lines), flush=True)
 
     def _vlm_line(self) -> str:
-        """What went wrong with the VLM, from perception's health ("" when nothing did)."""
+        """What went wrong with the VLM, from perception's health ("" when nothing did):
+        UNREACHABLE or FAILING while an outage is still going on at the end, RECOVERED
+        when every outage ended; the outages' number and length [s of the breaker's clock:
+        simulation time in lockstep, wall time in real time]."""
         h = self.health.get("perception")
         if h is None:
             return ""
         c = h.counters
         failed, refused = c.get("vlm_errors", 0), c.get("breaker_rejected", 0)
-        if not failed and not refused:
+        outages = c.get("vlm_outages", 0)
+        if not failed and not refused and not outages:
             return ""
         unreachable = c.get("connection_errors", 0) or "connection error" in h.detail
-        kind = "UNREACHABLE" if unreachable else "FAILING"
+        if outages and not c.get("vlm_down", 0):
+            kind = "RECOVERED"
+        else:
+            kind = "UNREACHABLE" if unreachable else "FAILING"
         url = self.args.vlm_url or "the VLM stub"
-        line = f"  vlm         {kind} ({url}): {failed} questions failed, {refused} not asked"
+        line = f"  vlm         {kind} ({url}): "
+        if outages:
+            # the breaker's clock: simulation time in lockstep, wall time in real time
+            unit = "sim time" if self.args.clock == "lockstep" else "wall"
+            total_s = c.get("vlm_outage_ms", 0) / 1000
+            longest_s = c.get("vlm_outage_longest_ms", 0) / 1000
+            if outages == 1:
+                line += f"1 outage, {total_s:.1f} s {unit}; "
+            else:
+                line += f"{outages} outages, {total_s:.1f} s {unit} in all (longest {longest_s:.1f} s); "
+        line += f"{failed} questions failed, {refused} not asked"
         return line + (f"; {h.detail}" if h.detail else "")
 
 

@@ -61,6 +61,7 @@ _MIRRORED = (
     "frames_sent",
     "frames_dropped",
     "vlm_errors",
+    "connection_errors",
     "malformed",
     "repaired",
     "timeouts",
@@ -290,6 +291,8 @@ class PerceptionService:
     def _mirror_counters(self, ctx: TickContext) -> None:
         for name in _MIRRORED:
             ctx.counters[name] = self.client.counters[name]
+        for name, value in self.client.breaker.outage_counters(self.client.clock()).items():
+            ctx.counters[name] = value  # set, not added: ctx.counters is a Counter
         for name, value in self.counters.items():
             ctx.counters[name] = value
 

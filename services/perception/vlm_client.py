@@ -17,7 +17,12 @@ had or read is dropped and counted, and perception carries on with what it knows
   breaker opens and questions fail at once for ``breaker_reset_s``; then one trial
   question goes through (half-open) and its outcome closes or re-opens the breaker.
   The clock is injectable: in lockstep the node passes simulation time, so a run with a
-  failing server is still reproducible.
+  failing server is still reproducible; in real time it is wall time;
+- **outages**: a spell from the first of the failures that opened the breaker to the
+  next answered question is an outage; the breaker keeps them (start and end [s of the
+  client's clock]) and the service reports their number and length in its health
+  (``vlm_outages``, ``vlm_outage_ms``, ``vlm_outage_longest_ms``, ``vlm_down``), so the
+  run's summary can say that the VLM was down, for how long, and whether it came back.
 """
 
 from __future__ import annotations
@@ -59,6 +64,10 @@ class CircuitBreaker:
         self.opened_at_s = 0.0
         self.times_opened = 0
         self._trial_in_flight = False
+        #: When the current run of consecutive failures began [s], None after a success.
+        self.failing_since_s: float | None = None
+        #: Outages that have ended: (start, end) [s of the client's clock].
+        self.outages: list[tuple[float, float]] = []
 
     def allow(self, now_s: float) -> bool:
         """Whether a call may go out now (a half-open breaker lets one through)."""
@@ -75,19 +84,42 @@ class CircuitBreaker:
         """A call that was let through ended without an outcome (cancelled)."""
         self._trial_in_flight = False
 
-    def success(self) -> None:
+    def success(self, now_s: float) -> None:
+        if self.times_opened and self.state != "closed" and self.failing_since_s is not None:
+            self.outages.append((self.failing_since_s, now_s))
         self.state = "closed"
         self.consecutive_failures = 0
+        self.failing_since_s = None
         self._trial_in_flight = False
 
     def failure(self, now_s: float) -> None:
         self.consecutive_failures += 1
         self._trial_in_flight = False
+        if self.failing_since_s is None:
+            self.failing_since_s = now_s
         if self.state == "half_open" or self.consecutive_failures >= self.failures_to_open:
             if self.state != "open":
                 self.times_opened += 1
             self.state = "open"
             self.opened_at_s = now_s
+
+    def down_since_s(self) -> float | None:
+        """When the outage going on now began [s] (None: the breaker is closed)."""
+        return self.failing_since_s if self.state != "closed" else None
+
+    def outage_counters(self, now_s: float) -> dict[str, int]:
+        """Outages so far, the one going on included (up to ``now_s``): their number,
+        total and longest length [ms], and whether one is going on (1) or not (0)."""
+        spells = [end - start for start, end in self.outages]
+        down = self.down_since_s()
+        if down is not None:
+            spells.append(now_s - down)
+        return {
+            "vlm_outages": len(spells),
+            "vlm_outage_ms": round(1000 * sum(spells)),
+            "vlm_outage_longest_ms": round(1000 * max(spells, default=0.0)),
+            "vlm_down": int(down is not None),
+        }
 
 
 class VlmUnavailable(RuntimeError):
@@ -158,7 +190,7 @@ class VlmClient:
         except VlmUnavailable:
             self.counters["frames_dropped"] += 1
             return None
-        self.breaker.success()
+        self.breaker.success(self.clock())
         if reading.repairs:
             self.counters["repaired"] += 1
             log.info("repaired a keyframe answer: %s", ", ".join(reading.repairs))
@@ -183,7 +215,7 @@ class VlmClient:
         except VlmUnavailable:
             self.counters["related_failed"] += 1
             return None
-        self.breaker.success()
+        self.breaker.success(self.clock())
         if repairs:
             self.counters["repaired"] += 1
         self._related[category] = related

@@ -9,13 +9,15 @@ import json
 import os
 import re
 import signal
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from tests.integration.test_bring_up import start_up
+from tests.integration.test_bring_up import REPO, free_port, start_up
 
 pytestmark = [pytest.mark.e2e, pytest.mark.zenoh, pytest.mark.slow]
 
@@ -198,3 +200,52 @@ def test_in_real_time_killed_services_come_back_and_the_mission_is_accomplished(
     assert "restarted   planner x1: killed by SIGKILL" in output
     assert "restarted   mission x1: killed by SIGKILL" in output
     assert "a new episode" not in output  # both resumed on the robot's clock
+
+
+def _vlm_stub(port: int) -> subprocess.Popen[str]:
+    """A VLM stub process on ``port`` (the user's "real" VLM server, outside the run)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "services.vlm_stub", "--port", str(port)],
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+
+
+def test_a_vlm_down_for_20_s_and_back_the_mission_completes_and_the_summary_says_so(
+    tmp_path: Path,
+) -> None:
+    vlm_port = free_port()
+    url = f"http://127.0.0.1:{vlm_port}/v1"
+    server = _vlm_stub(vlm_port)
+    up = Launcher(tmp_path, "--vlm-url", url)
+    outage_s = 20.0
+    try:
+        up.wait_line(r"^planner\s+\| started")
+        up.wait_sim_time(1.0)
+        server.kill()
+        server.wait()
+        # The fault itself: the server stays down this long [s of wall time], then the
+        # same server comes back on the same port.
+        threading.Event().wait(outage_s)
+        server = _vlm_stub(vlm_port)
+        output = up.finish()
+    finally:
+        up.close()
+        server.kill()
+        server.wait()
+    summary = output.split("=" * 64)[-2]
+    assert up.proc.returncode == 0, output[-4000:]
+    assert "outcome     ACCEPTED" in summary and "truth       SATISFIED" in summary, summary
+    match = re.search(
+        rf"^  vlm         RECOVERED \({re.escape(url)}\): 1 outage, ([\d.]+) s sim time; "
+        r"\d+ questions failed, \d+ not asked",
+        summary,
+        re.M,
+    )
+    assert match, summary
+    # In lockstep the outage is measured on the episode's clock: the robot was blind for
+    # part of the episode, not all of it.
+    sim_time_s = float(re.search(r"sim time    ([\d.]+) s", summary).group(1))  # type: ignore[union-attr]
+    assert 1.0 <= float(match.group(1)) < sim_time_s, summary

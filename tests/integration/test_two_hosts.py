@@ -2,8 +2,9 @@
 namespaces joined by a veth pair, a zenoh router in each; perception and the VLM on the
 "GPU box", the simulator, mapping, mission and planner on the "robot". The episode is the
 one a single process gives (same trajectory digest), also when the link between the two
-is cut for 15 s mid-episode, and with 20 % loss and 100 ms delay where the kernel has
-netem. Needs root and ``ip netns`` (CI runs as root); skipped with the reason elsewhere."""
+is cut for 15 s mid-episode, and with 20 % loss and 100 ms delay on what the robot sends
+(``tc netem``, or where the kernel has none nftables and a delaying relay). Needs root
+and ``ip netns`` (CI runs as root); skipped with the reason elsewhere."""
 
 from __future__ import annotations
 
@@ -86,13 +87,14 @@ def hosts() -> Iterator[Hosts]:
 class TwoHosts:
     """The robot's launcher and the GPU box's router and launcher, each in its netns."""
 
-    def __init__(self, hosts: Hosts, tmp: Path) -> None:
+    def __init__(self, hosts: Hosts, tmp: Path, robot_port: int = PORT) -> None:
+        """``robot_port``: where the GPU box's router reaches the robot (a relay's port)."""
         self.hosts = hosts
         gpu_router = tmp / "gpu_router.json5"
         # The GPU box's router: local services reach it on loopback; it reaches the robot.
         gpu_router.write_text(
             f"{{ mode: 'router', listen: {{ endpoints: ['tcp/127.0.0.1:{PORT}'] }},"
-            f" connect: {{ endpoints: ['tcp/{hosts.robot_addr}:{PORT}'] }},"
+            f" connect: {{ endpoints: ['tcp/{hosts.robot_addr}:{robot_port}'] }},"
             " scouting: { multicast: { enabled: false } } }"
         )
         self.robot = Launcher(
@@ -173,21 +175,72 @@ def test_perception_on_another_host_through_a_link_cut_and_a_stall_gives_the_sam
     assert "restarted" not in robot_out + gpu_out
 
 
+RELAY_PORT = 7448
+
+
+def _netns(netns: str, *argv: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        ["ip", "netns", "exec", netns, *argv], capture_output=True, text=True, check=False
+    )
+
+
+@contextlib.contextmanager
+def _lossy_link(hosts: Hosts) -> Iterator[tuple[int, str]]:
+    """20 % loss and 100 ms delay on what the robot sends the GPU box: ``tc netem`` where
+    the kernel has it; else an nftables rule dropping 20 % of the robot's packets on the
+    link and a relay on the robot delaying its bytes by 100 ms. Yields the port the GPU
+    box's router connects to, and how the link was made; skips when neither works."""
+    netem = _netns(
+        hosts.robot, "tc", "qdisc", "add", "dev", hosts.robot_if, "root", "netem",
+        "loss", "20%", "delay", "100ms",
+    )  # fmt: skip
+    if netem.returncode == 0:
+        yield PORT, "netem"
+        return
+    if shutil.which("nft") is None:
+        pytest.skip(f"no netem here ({netem.stderr.strip()}) and no nft (Debian nftables)")
+    for rule in (
+        ("add", "table", "inet", "lossy"),
+        ("add", "chain", "inet", "lossy", "out", "{ type filter hook output priority 0; }"),
+        ("add", "rule", "inet", "lossy", "out", "oifname", hosts.robot_if,
+         "numgen", "random", "mod", "100", "<", "20", "counter", "drop"),
+    ):  # fmt: skip
+        nft = _netns(hosts.robot, "nft", *rule)
+        if nft.returncode != 0:
+            pytest.skip(f"no netem ({netem.stderr.strip()}) and nftables refused: {nft.stderr}")
+    relay = hosts.run(
+        hosts.robot,
+        [
+            sys.executable, str(Path(__file__).with_name("delay_relay.py")),
+            hosts.robot_addr, str(RELAY_PORT), "127.0.0.1", str(PORT), "0.1", "0",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )  # fmt: skip
+    try:
+        assert relay.stdout is not None and relay.stdout.readline().strip() == "listening"
+        yield RELAY_PORT, "nftables and a delaying relay"
+        dropped = _netns(hosts.robot, "nft", "list", "table", "inet", "lossy").stdout
+        match = re.search(r"counter packets (\d+)", dropped)
+        # The fault was really there: packets were dropped on the way.
+        assert match and int(match.group(1)) > 0, dropped
+        print(f"lossy link: {match.group(1)} packets dropped")
+    finally:
+        relay.terminate()
+        relay.wait(timeout=10)
+        if relay.stdout is not None:
+            relay.stdout.close()
+
+
 def test_loss_and_delay_on_the_link_change_nothing(
     hosts: Hosts, tmp_path: Path, one_process_digest: str
 ) -> None:
-    netem = ["tc", "qdisc", "add", "dev", hosts.robot_if, "root", "netem"]
-    probe = subprocess.run(
-        ["ip", "netns", "exec", hosts.robot, *netem, "loss", "20%", "delay", "100ms"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    if probe.returncode != 0:
-        pytest.skip(f"no netem in this kernel (tc: {probe.stderr.strip()})")
-    run = TwoHosts(hosts, tmp_path)
-    try:
-        robot_out, gpu_out = run.finish(timeout_s=900)
-    finally:
-        run.close()
+    with _lossy_link(hosts) as (robot_port, how):
+        run = TwoHosts(hosts, tmp_path, robot_port)
+        try:
+            robot_out, gpu_out = run.finish(timeout_s=900)
+        finally:
+            run.close()
+        wall = re.search(r"episode wall [0-9.]+ s", robot_out)
+        print(f"20 % loss, 100 ms delay ({how}): {wall.group(0) if wall else robot_out[-2000:]}")
     _check(robot_out, gpu_out, one_process_digest)

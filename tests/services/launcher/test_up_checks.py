@@ -169,3 +169,44 @@ def test_messages_of_another_episode_are_not_the_summary() -> None:
     launcher.args.episode = "mine"
     assert launcher._ours("mine") and launcher._ours("")
     assert not launcher._ours("an-orphan")
+
+
+@pytest.mark.parametrize(
+    ("counters", "expected"),
+    [
+        (
+            {
+                "vlm_errors": 9,
+                "connection_errors": 27,
+                "breaker_rejected": 14,
+                "vlm_outages": 1,
+                "vlm_outage_ms": 20_430,
+                "vlm_outage_longest_ms": 20_430,
+                "vlm_down": 0,
+            },
+            "  vlm         RECOVERED (the VLM stub): 1 outage, 20.4 s sim time; "
+            "9 questions failed, 14 not asked",
+        ),
+        (
+            {
+                "vlm_errors": 12,
+                "timeouts": 12,
+                "breaker_rejected": 3,
+                "vlm_outages": 2,
+                "vlm_outage_ms": 31_000,
+                "vlm_outage_longest_ms": 25_500,
+                "vlm_down": 1,
+            },
+            "  vlm         FAILING (the VLM stub): 2 outages, 31.0 s sim time in all (longest "
+            "25.5 s); 12 questions failed, 3 not asked",
+        ),
+    ],
+)
+def test_the_summary_reports_vlm_outages_and_whether_it_came_back(
+    capsys: pytest.CaptureFixture[str], counters: dict[str, int], expected: str
+) -> None:
+    launcher = Launcher(build_parser().parse_args([]))
+    launcher.args.episode = "e1"
+    launcher.health["perception"] = _health("perception", counters)
+    launcher._print_summary(3.0)
+    assert expected in capsys.readouterr().out

@@ -258,8 +258,39 @@ def test_breaker_lets_one_trial_through_when_half_open() -> None:
     assert not breaker.allow(1.0)
     assert breaker.allow(5.0)
     assert not breaker.allow(5.0)  # the trial is in flight
-    breaker.success()
+    breaker.success(5.0)
     assert breaker.allow(5.1) and breaker.allow(5.1)
+
+
+def test_an_outage_runs_from_the_first_failure_that_opened_the_breaker_to_the_next_answer() -> None:
+    breaker = CircuitBreaker(failures=3, reset_s=5.0)
+    breaker.failure(1.0)
+    breaker.success(1.5)  # one failed question is no outage
+    assert breaker.outage_counters(2.0)["vlm_outages"] == 0
+    for t in (10.0, 11.0, 12.0):
+        breaker.failure(t)
+    assert breaker.state == "open" and breaker.down_since_s() == 10.0
+    assert breaker.outage_counters(20.0) == {
+        "vlm_outages": 1,
+        "vlm_outage_ms": 10_000,
+        "vlm_outage_longest_ms": 10_000,
+        "vlm_down": 1,
+    }
+    assert breaker.allow(17.0)
+    breaker.failure(17.0)  # the half-open trial fails: the same outage goes on
+    assert breaker.allow(22.0)
+    breaker.success(30.5)
+    assert breaker.outage_counters(40.0) == {
+        "vlm_outages": 1,
+        "vlm_outage_ms": 20_500,
+        "vlm_outage_longest_ms": 20_500,
+        "vlm_down": 0,
+    }
+    for t in (50.0, 50.5, 51.0):
+        breaker.failure(t)
+    counters = breaker.outage_counters(52.0)
+    assert counters["vlm_outages"] == 2 and counters["vlm_down"] == 1
+    assert counters["vlm_outage_ms"] == 22_500 and counters["vlm_outage_longest_ms"] == 20_500
 
 
 async def test_concurrency_is_bounded() -> None:
