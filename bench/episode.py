@@ -34,7 +34,7 @@ import importlib
 import os
 import socket
 import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -163,12 +163,15 @@ async def run_episode(
     record_keys: Sequence[str] = (),
     fast: bool = True,
     network: InMemoryNetwork | None = None,
+    wrap_vlm_transport: Callable[[httpx.AsyncBaseTransport], httpx.AsyncBaseTransport]
+    | None = None,
 ) -> EpisodeResult:
     """Run one lockstep episode in this event loop. Messages on ``record_keys`` (full
     keys, e.g. ``keys.plan(robot)``) are kept, decoded, in ``EpisodeResult.recorded``.
     ``fast`` picks the benchmark path (see the module docstring), which gives the same
     episode as the full-fidelity one. On ``network``, if given, others on it (a
-    recorder) see the episode's messages."""
+    recorder) see the episode's messages. ``wrap_vlm_transport`` wraps the transport of
+    the in-process stub (fault injection between perception and its VLM)."""
     vlm_port = _free_port()
     with tempfile.TemporaryDirectory(prefix="coexplore-episode-", dir=_state_parent(fast)) as tmp:
         env = episode_environment(
@@ -206,6 +209,8 @@ async def run_episode(
             if name == "vlm_stub" and in_process_stub:
                 app = _stub_app(module.build(settings, args))
                 transport = httpx.ASGITransport(app=app, raise_app_exceptions=False)
+                if wrap_vlm_transport is not None:
+                    transport = wrap_vlm_transport(transport)
                 continue
             if name in SERVERS:
                 servers.append(asyncio.create_task(module.serve(settings, args, stop)))
