@@ -31,9 +31,11 @@ class MissionParams(BaseModel):
     #: Default dwell τ [s] of an atom that occurs positively and gives no ``dwell_s``.
     tau_visit_s: float = Field(default=5.0, ge=0.0)
     #: The monitor credits a dwell τ > 0 only after τ + this [s] in range of the estimate:
-    #: an estimated footprint is crossed up to ~0.5 m (at 0.6 m/s, < 1 s) before the true
-    #: one, and the stay must last τ at the true object too (τ = 0 stays immediate).
-    dwell_margin_s: float = Field(default=1.0, ge=0.0)
+    #: an estimated footprint is crossed up to ~1 m before the true one (a footprint
+    #: grown by one column's depth taken from something in front: at the ~0.5 m/s of an
+    #: approach, 1-2 s early), and the stay must last τ at the true object too (τ = 0
+    #: stays immediate).
+    dwell_margin_s: float = Field(default=2.0, ge=0.0)
     #: Directory [path] where the mission service persists its state after each change and
     #: resumes from on start; ``None``: no persistence. One file per robot id.
     state_dir: str | None = None

@@ -7,15 +7,32 @@ nearest prototype of the same category within ``merge_radius_m`` (2.5 m): the po
 becomes the running mean of the detections, the confidence the maximum, the count + 1.
 Otherwise it starts a new prototype. Beyond the paper, a prototype may carry an existence
 belief (``common/scene/existence.py``); a retired one takes no more detections.
+
+The footprint (beyond the paper's eq. 4, which keeps a point) is the convex hull of the
+visible surface points of the prototype's *consistent* views: those whose detection
+projected within ``inlier_radius_m`` of the coordinate-wise median of the last
+``MAX_VIEWS`` detections' positions. A detection whose depth came from an occluder in
+front of the object (a chair before a desk) or from the wall behind lands a metre or more
+from the others: it still counts (n + 1, the confidence, the running mean of eq. 4), but
+its surface does not stretch the footprint towards the robot, where the monitor would
+start timing the stay early, or across a doorway, which a forbidden object would close.
+With fewer than three views there is no majority: every view counts.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from statistics import median
 
 from common.polygon import convex_hull
+
+#: Views (detection position and surface points) a prototype keeps for its footprint.
+MAX_VIEWS = 64
+
+#: A view: where the detection projected (x, y) [m] and its surface points [m].
+View = tuple[float, float, tuple[tuple[float, float], ...]]
 
 
 @dataclass(frozen=True)
@@ -48,6 +65,9 @@ class Prototype:
     retired: bool = False
     #: Keyframes that saw its position without detecting it.
     misses: int = 0
+    #: The last MAX_VIEWS views, oldest first (see the module docstring): bookkeeping,
+    #: not part of the prototype's value.
+    views: tuple[View, ...] = field(default=(), compare=False, repr=False)
 
 
 def nearest_same_category(
@@ -75,6 +95,23 @@ def footprint_of(
     return convex_hull(near)
 
 
+def consistent_footprint(
+    views: Sequence[View], max_radius_m: float, inlier_radius_m: float
+) -> tuple[tuple[float, float], ...]:
+    """The footprint from the views that agree (module docstring): the hull of the surface
+    points of the views within ``inlier_radius_m`` of the median view position, each
+    within ``max_radius_m`` of that median; with fewer than three views, of all views."""
+    if not views:
+        return ()
+    mx, my = median(v[0] for v in views), median(v[1] for v in views)
+    kept = list(views)
+    if len(views) >= 3:
+        kept = [v for v in views if math.hypot(v[0] - mx, v[1] - my) <= inlier_radius_m]
+        kept = kept or list(views)
+    points = [p for v in kept for p in v[2]]
+    return footprint_of(points, mx, my, max_radius_m)
+
+
 def fuse(
     prototypes: Sequence[Prototype],
     obs: Observation,
@@ -82,34 +119,37 @@ def fuse(
     next_id: int,
     footprint_max_radius_m: float = 1.5,
     initial_log_odds: float = 0.0,
+    inlier_radius_m: float = 0.8,
 ) -> tuple[tuple[Prototype, ...], int]:
     """The prototypes after ``obs`` and the id of the prototype it went to (``next_id``
-    when it started a new one, with belief ``initial_log_odds``). The footprint grows
-    with the observation's surface; the belief is the caller's (once per keyframe)."""
+    when it started a new one, with belief ``initial_log_odds``). The footprint is that of
+    the consistent views (:func:`consistent_footprint`); the belief is the caller's (once
+    per keyframe)."""
+    view: View = (obs.x_m, obs.y_m, obs.surface)
     index = nearest_same_category(prototypes, obs, merge_radius_m)
     if index is None:
-        footprint = footprint_of(obs.surface, obs.x_m, obs.y_m, footprint_max_radius_m)
         new = Prototype(
             next_id,
             obs.category,
             obs.x_m,
             obs.y_m,
             obs.confidence,
-            footprint=footprint,
+            footprint=consistent_footprint((view,), footprint_max_radius_m, inlier_radius_m),
             log_odds=initial_log_odds,
+            views=(view,),
         )
         return (*prototypes, new), next_id
     proto = prototypes[index]
     n = proto.times_seen
-    x_m = (proto.x_m * n + obs.x_m) / (n + 1)
-    y_m = (proto.y_m * n + obs.y_m) / (n + 1)
+    views = (*proto.views, view)[-MAX_VIEWS:]
     merged = replace(
         proto,
-        x_m=x_m,
-        y_m=y_m,
+        x_m=(proto.x_m * n + obs.x_m) / (n + 1),
+        y_m=(proto.y_m * n + obs.y_m) / (n + 1),
         confidence=max(proto.confidence, obs.confidence),
         times_seen=n + 1,
-        footprint=footprint_of((*proto.footprint, *obs.surface), x_m, y_m, footprint_max_radius_m),
+        footprint=consistent_footprint(views, footprint_max_radius_m, inlier_radius_m),
+        views=views,
     )
     out = list(prototypes)
     out[index] = merged

@@ -56,6 +56,11 @@ class PerceptionParams(BaseModel):
     footprint_inner_fraction: float = Field(default=0.8, gt=0, le=1)
     footprint_depth_tolerance_m: float = Field(default=0.5, gt=0)
     footprint_max_radius_m: float = Field(default=1.5, gt=0)
+    #: Only views whose detection projected this close [m] to the median of the views
+    #: shape the footprint (``common/scene/fusion.py``): a depth taken from an occluder
+    #: or from the wall behind lands a metre or more away; the projected centres of one
+    #: large object seen from its side and its end, about half its length apart.
+    footprint_inlier_radius_m: float = Field(default=0.8, gt=0)
     #: ProcTHOR placement annotations whose object types are the canonical vocabulary
     #: labels are matched to; empty: the copy in common/world/data/, else shared data.
     vocabulary_path: str = ""

@@ -157,6 +157,7 @@ class SceneGraphBuilder:
                 self._next_object_id,
                 p.footprint_max_radius_m,
                 start,
+                p.footprint_inlier_radius_m,
             )
             if used == self._next_object_id:
                 self._next_object_id += 1

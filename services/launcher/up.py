@@ -725,7 +725,8 @@ class Launcher:
             if outages == 1:
                 line += f"1 outage, {total_s:.1f} s {unit}; "
             else:
-                line += f"{outages} outages, {total_s:.1f} s {unit} in all (longest {longest_s:.1f} s); "
+                line += f"{outages} outages, {total_s:.1f} s {unit} in all "
+                line += f"(longest {longest_s:.1f} s); "
         line += f"{failed} questions failed, {refused} not asked"
         return line + (f"; {h.detail}" if h.detail else "")
 

@@ -5,7 +5,7 @@ robot has stayed within r_visit (0.75 m) of one or more instances of λ (of the 
 when the object carries one: a bed is visited from beside it) without
 interruption for at least τ seconds. The stay is timed from the first step found in
 range (it starts at 0 s and grows by ``dt_s`` per step in range); leaving range resets
-it; a dwell τ > 0 is credited after τ + ``dwell_margin_s`` (1 s: the stay must also
+it; a dwell τ > 0 is credited after τ + ``dwell_margin_s`` (2 s: the stay must also
 last τ at the true object, whose range the robot enters a little later than the
 estimate's). τ = 0 makes the atom true on entry, which is how constraints such as ``G !sofa``
 are violated at once. τ comes from :func:`common.ltlf.mission_file.atom_dwell_s`: the

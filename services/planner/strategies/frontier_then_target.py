@@ -30,9 +30,9 @@ from services.planner.world_model import PlanningInputs
 
 #: Extra clearance [m] kept from forbidden objects beyond r_visit.
 FORBIDDEN_MARGIN_M = 0.25
-#: Dwell this much longer than τ [s]: the monitor needs τ + its margin (1 s) of
-#: continuous presence, and the base some slack.
-DWELL_MARGIN_S = 2.0
+#: Dwell this much longer than τ [s]: the monitor needs τ + its margin (2 s,
+#: ``MissionParams.dwell_margin_s``) of continuous presence, and the base some slack.
+DWELL_MARGIN_S = 3.0
 #: A frontier waypoint closer than this [m] is where the robot already stands: going
 #: there shows nothing new (the lidar looks forward), so farther ones come first.
 NEAR_FRONTIER_M = 0.6

@@ -43,3 +43,27 @@ def test_the_footprint_grows_with_views_and_ignores_outliers() -> None:
     far = max(math.hypot(x - protos[0].x_m, y - protos[0].y_m) for x, y in protos[0].footprint)
     assert far <= 1.5
     assert (3.6, 1.5) not in protos[0].footprint
+
+
+def test_a_view_whose_depth_came_from_an_occluder_does_not_stretch_the_footprint() -> None:
+    """A fridge's front face seen three times at y = 9.2; a fourth detection took its depth
+    from a chair 1.2 m in front of it: it counts (n + 1, the mean moves), but the
+    footprint stays on the fridge, so the robot's stay is not timed 1.2 m early."""
+    face = ((6.4, 9.2), (6.8, 9.2), (7.1, 9.2))
+    protos: tuple = ()  # type: ignore[type-arg]
+    for i, x in enumerate((6.75, 6.8, 6.85)):
+        protos, _ = fuse(protos, Observation("fridge", x, 9.3, 0.9, face), 2.5, i)
+    occluded = Observation("fridge", 7.3, 8.1, 0.9, ((7.5, 7.9), (7.5, 8.3)))
+    protos, _ = fuse(protos, occluded, 2.5, 9)
+    (fridge,) = protos
+    assert fridge.times_seen == 4 and fridge.y_m < 9.1  # eq. 4 as the paper has it
+    assert max(y for _, y in fridge.footprint) == pytest.approx(9.2)
+    assert polygon_distances(np.array([[7.5, 8.0]]), fridge.footprint)[0] > 1.0
+
+
+def test_with_two_views_there_is_no_majority_and_both_count() -> None:
+    a = Observation("desk", 1.0, 0.0, 0.9, ((1.0, 0.0),))
+    b = Observation("desk", 2.2, 0.0, 0.9, ((2.2, 0.0),))
+    protos, _ = fuse((), a, 2.5, 0)
+    protos, _ = fuse(protos, b, 2.5, 1)
+    assert set(protos[0].footprint) == {(1.0, 0.0), (2.2, 0.0)}
