@@ -16,7 +16,10 @@ front of the object (a chair before a desk) or from the wall behind lands a metr
 from the others: it still counts (n + 1, the confidence, the running mean of eq. 4), but
 its surface does not stretch the footprint towards the robot, where the monitor would
 start timing the stay early, or across a doorway, which a forbidden object would close.
-With fewer than three views there is no majority: every view counts.
+Within the consistent views, a surface point must lie within ``support_radius_m`` of a
+point of another view: one column of a view whose depth came from something in front
+is seen once, a face of the object again. With fewer than three views there is no
+majority: every view and every point counts.
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from statistics import median
+
+import numpy as np
 
 from common.polygon import convex_hull
 
@@ -96,19 +101,33 @@ def footprint_of(
 
 
 def consistent_footprint(
-    views: Sequence[View], max_radius_m: float, inlier_radius_m: float
+    views: Sequence[View],
+    max_radius_m: float,
+    inlier_radius_m: float,
+    support_radius_m: float = 0.35,
 ) -> tuple[tuple[float, float], ...]:
     """The footprint from the views that agree (module docstring): the hull of the surface
     points of the views within ``inlier_radius_m`` of the median view position, each
-    within ``max_radius_m`` of that median; with fewer than three views, of all views."""
+    within ``max_radius_m`` of that median and, from three views on, within
+    ``support_radius_m`` of a point of another view (one column's depth taken from
+    something in front is seen once; a face of the object, again); with fewer than three
+    views, of all views."""
     if not views:
         return ()
     mx, my = median(v[0] for v in views), median(v[1] for v in views)
-    kept = list(views)
-    if len(views) >= 3:
-        kept = [v for v in views if math.hypot(v[0] - mx, v[1] - my) <= inlier_radius_m]
-        kept = kept or list(views)
+    if len(views) < 3:
+        return footprint_of([p for v in views for p in v[2]], mx, my, max_radius_m)
+    kept = [v for v in views if math.hypot(v[0] - mx, v[1] - my) <= inlier_radius_m]
+    kept = kept or list(views)
     points = [p for v in kept for p in v[2]]
+    if len(kept) >= 3 and len(points) > 1:
+        xy = np.asarray(points, dtype=np.float64)
+        owner = np.repeat(np.arange(len(kept)), [len(v[2]) for v in kept])
+        d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2)
+        d2[owner[:, None] == owner[None, :]] = np.inf
+        supported = d2.min(axis=1) <= support_radius_m**2
+        if supported.any():
+            points = [p for p, ok in zip(points, supported, strict=True) if ok]
     return footprint_of(points, mx, my, max_radius_m)
 
 

@@ -67,3 +67,17 @@ def test_with_two_views_there_is_no_majority_and_both_count() -> None:
     protos, _ = fuse((), a, 2.5, 0)
     protos, _ = fuse(protos, b, 2.5, 1)
     assert set(protos[0].footprint) == {(1.0, 0.0), (2.2, 0.0)}
+
+
+def test_one_column_seen_once_in_front_of_the_object_does_not_stretch_the_footprint() -> None:
+    """A floor lamp seen from the same side 21 times; in one view one column's depth came
+    from something 0.8 m in front: that point is supported by no other view, dropped."""
+    protos: tuple = ()  # type: ignore[type-arg]
+    for i in range(6):
+        face = ((7.9, 12.7 + 0.01 * i), (8.2, 12.74), (8.45, 12.7))
+        if i == 3:
+            face = (*face, (7.9, 13.52))
+        protos, _ = fuse(protos, Observation("floor lamp", 8.1, 12.4, 0.9, face), 2.5, i)
+    (lamp,) = protos
+    assert max(y for _, y in lamp.footprint) < 12.8
+    assert polygon_distances(np.array([[7.53, 13.62]]), lamp.footprint)[0] > 0.75
