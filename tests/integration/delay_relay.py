@@ -2,12 +2,17 @@
 kernels without netem): ``python delay_relay.py LISTEN_HOST LISTEN_PORT TARGET_HOST
 TARGET_PORT DELAY_TO_CLIENT_S DELAY_TO_TARGET_S``. Order is kept; a chunk read at time t
 is written at t + the delay of its direction [s]. Prints ``listening`` once the socket
-accepts connections."""
+accepts connections and, on SIGTERM, ``relayed N bytes`` (both directions) before it
+exits."""
 
 from __future__ import annotations
 
 import asyncio
+import signal
 import sys
+
+#: Bytes passed on, both directions.
+RELAYED = [0]
 
 
 async def _pump(reader: asyncio.StreamReader, writer: asyncio.StreamWriter, delay_s: float) -> None:
@@ -23,6 +28,7 @@ async def _pump(reader: asyncio.StreamReader, writer: asyncio.StreamWriter, dela
             if wait > 0:
                 await asyncio.sleep(wait)  # the delay being injected
             writer.write(chunk)
+            RELAYED[0] += len(chunk)
             await writer.drain()
         writer.close()
 
@@ -53,9 +59,12 @@ async def main(
         )
 
     server = await asyncio.start_server(relay, listen_host, listen_port)
+    stop = asyncio.Event()
+    asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, stop.set)
     print("listening", flush=True)
     async with server:
-        await server.serve_forever()
+        await stop.wait()
+    print(f"relayed {RELAYED[0]} bytes", flush=True)
 
 
 if __name__ == "__main__":

@@ -227,9 +227,11 @@ def _lossy_link(hosts: Hosts) -> Iterator[tuple[int, str]]:
         print(f"lossy link: {match.group(1)} packets dropped")
     finally:
         relay.terminate()
-        relay.wait(timeout=10)
-        if relay.stdout is not None:
-            relay.stdout.close()
+        rest = relay.communicate(timeout=10)[0]
+    # The robot's traffic really went through the relay (not to its router directly).
+    relayed = re.search(r"relayed (\d+) bytes", rest)
+    assert relayed and int(relayed.group(1)) > 1_000_000, rest
+    print(f"delaying relay: {relayed.group(1)} bytes")
 
 
 def test_loss_and_delay_on_the_link_change_nothing(
