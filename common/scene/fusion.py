@@ -30,6 +30,7 @@ from dataclasses import dataclass, field, replace
 from statistics import median
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from common.polygon import convex_hull
 
@@ -123,9 +124,12 @@ def consistent_footprint(
     if len(kept) >= 3 and len(points) > 1:
         xy = np.asarray(points, dtype=np.float64)
         owner = np.repeat(np.arange(len(kept)), [len(v[2]) for v in kept])
-        d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2)
-        d2[owner[:, None] == owner[None, :]] = np.inf
-        supported = d2.min(axis=1) <= support_radius_m**2
+        # A view holds at most k - 1 points, so the k nearest (the point itself among
+        # them) include its nearest point of another view, if one is within reach.
+        k = min(len(points), max(len(v[2]) for v in kept) + 1)
+        dist, idx = cKDTree(xy).query(xy, k=k, distance_upper_bound=support_radius_m)
+        other = (idx < len(points)) & (owner[np.minimum(idx, len(points) - 1)] != owner[:, None])
+        supported = (other & (dist <= support_radius_m)).any(axis=1)
         if supported.any():
             points = [p for p, ok in zip(points, supported, strict=True) if ok]
     return footprint_of(points, mx, my, max_radius_m)

@@ -179,9 +179,7 @@ RELAY_PORT = 7448
 
 
 def _netns(netns: str, *argv: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        ["ip", "netns", "exec", netns, *argv], capture_output=True, text=True, check=False
-    )
+    return _ip("netns", "exec", netns, *argv)
 
 
 @contextlib.contextmanager

@@ -1,5 +1,5 @@
 """A VLM that misbehaves in every way the client guards against, within one episode
-(timeouts, 5xx, malformed JSON, refused connections, 10x its latency): perception is
+(timeouts, 5xx, malformed JSON, refused connections, each answer delayed 20 ms): perception is
 degraded, the mission is still accomplished, as it is without faults."""
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ pytestmark = pytest.mark.slow
 
 class FaultyVlm(httpx.AsyncBaseTransport):
     """Between perception and the stub: of every 10 chat requests, one times out, one
-    answers 503, one answers 200 with a body that is not JSON, one is refused; all take
-    10x the nominal latency. Deterministic by request count, so the run is reproducible
-    whatever the machine's speed."""
+    answers 503, one answers 200 with a body that is not JSON, one is refused; every one
+    is delayed by INJECTED_LATENCY_S (the in-process stub answers at once). Deterministic
+    by request count, so the run is reproducible whatever the machine's speed."""
 
-    NOMINAL_LATENCY_S = 0.002
+    INJECTED_LATENCY_S = 0.02
 
     def __init__(self, inner: httpx.AsyncBaseTransport) -> None:
         self.inner = inner
@@ -33,7 +33,7 @@ class FaultyVlm(httpx.AsyncBaseTransport):
         if not request.url.path.endswith("/chat/completions"):
             return await self.inner.handle_async_request(request)
         self.requests += 1
-        await asyncio.sleep(10 * self.NOMINAL_LATENCY_S)  # the latency being injected
+        await asyncio.sleep(self.INJECTED_LATENCY_S)  # the latency being injected
         fault = self.requests % 10
         if fault == 1:
             self.injected["timeout"] += 1
