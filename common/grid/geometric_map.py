@@ -48,19 +48,32 @@ class GeometricMap:
     """
 
     def __init__(
-        self, cells: npt.ArrayLike, info: GridInfo, params: GridParams | None = None
+        self,
+        cells: npt.ArrayLike,
+        info: GridInfo,
+        params: GridParams | None = None,
+        traversed: BoolArray | None = None,
     ) -> None:
         self.cells = np.asarray(cells, dtype=np.int8)
         if self.cells.shape != (info.rows, info.cols):
             raise ValueError(f"cells shape {self.cells.shape} != ({info.rows}, {info.cols})")
+        if traversed is not None and traversed.shape != self.cells.shape:
+            raise ValueError(f"traversed shape {traversed.shape} != {self.cells.shape}")
         self.info = info
         self.params = params or GridParams()
+        #: Cells the robot has passed through (:class:`common.grid.trail.Trail`): navigable
+        #: whatever the inflation says, the world being static.
+        self.traversed = traversed
         self._avoiding: dict[tuple[Circle, ...], tuple[BoolArray, CoarseGraph]] = {}
 
     @cached_property
     def nav(self) -> BoolArray:
-        """Free cells outside the robot-radius inflation of occupied cells."""
-        return navigable(self.cells, self.info.resolution_m, self.params.robot_radius_m)
+        """Free cells outside the robot-radius inflation of occupied cells, and the cells
+        of the robot's trail (``traversed``)."""
+        nav = navigable(self.cells, self.info.resolution_m, self.params.robot_radius_m)
+        if self.traversed is not None:
+            nav |= self.traversed
+        return nav
 
     @cached_property
     def labels(self) -> npt.NDArray[np.int32]:

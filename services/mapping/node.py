@@ -34,6 +34,7 @@ from common.bus.service import Input, RequestHandler, TickContext
 from common.codec import DecodeError, decode, encode
 from common.grid.geometric_map import GeometricMap
 from common.grid.occupancy import GridTooLarge, OccupancyGrid
+from common.grid.trail import Trail
 from common.msgs import (
     Frontier,
     FrontierList,
@@ -152,6 +153,9 @@ class MappingService:
         self._frontiers_s = -float("inf")
         self._frontier_msgs: tuple[Frontier, ...] = ()
         self._robot_xy: tuple[float, float] | None = None
+        #: Where the robot has been (navigable for the frontiers' reachability whatever the
+        #: map has drawn since; not kept across a restart: it grows again from there).
+        self.trail = Trail()
 
     # -- map/snapshot ------------------------------------------------------------------
 
@@ -198,6 +202,7 @@ class MappingService:
             if self.store is not None:
                 self.store.append(index, scan)
             self._robot_xy = (scan.pose.x_m, scan.pose.y_m)
+            self.trail.add(*self._robot_xy)
             ctx.counters["scans_integrated"] += 1
         self._publish_grid(ctx)
         self._publish_frontiers(ctx)
@@ -227,7 +232,8 @@ class MappingService:
         if self._frontiers_s == -float("inf") or (stale and due):
             self._frontiers_s = ctx.stamp_s
             self._frontiers_version = self.grid.version
-            gmap = GeometricMap(self.grid.cells, self.grid.info, self.params)
+            info = self.grid.info
+            gmap = GeometricMap(self.grid.cells, info, self.params, self.trail.mask(info))
             clusters = gmap.frontiers(self._robot_xy) if self.grid.info.rows else []
             self._frontier_msgs = tuple(c.to_msg() for c in clusters)
         key = keys.frontiers(self.robot)

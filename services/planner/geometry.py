@@ -37,23 +37,40 @@ class GeometryCache:
     def __init__(self) -> None:
         self._cells: npt.NDArray[np.int8] | None = None
         self._info: GridInfo | None = None
+        self._traversed: npt.NDArray[np.bool_] | None = None
         self._maps: dict[GridParams, GeometricMap] = {}
         self.hits = 0
 
     def geometric_map(
-        self, cells: npt.NDArray[np.int8], info: GridInfo, params: GridParams
+        self,
+        cells: npt.NDArray[np.int8],
+        info: GridInfo,
+        params: GridParams,
+        traversed: npt.NDArray[np.bool_] | None = None,
     ) -> GeometricMap:
-        if self._cells is None or self._info != info or not np.array_equal(self._cells, cells):
+        if (
+            self._cells is None
+            or self._info != info
+            or not np.array_equal(self._cells, cells)
+            or not _same_mask(self._traversed, traversed)
+        ):
             # A private copy: the planner's grid is updated in place by the next delta.
             self._cells = np.array(cells, dtype=np.int8, copy=True)
             self._info = info
+            self._traversed = None if traversed is None else traversed.copy()
             self._maps = {}
         found = self._maps.get(params)
         if found is None:
-            found = self._maps[params] = GeometricMap(self._cells, info, params)
+            found = self._maps[params] = GeometricMap(self._cells, info, params, self._traversed)
         else:
             self.hits += 1
         return found
+
+
+def _same_mask(a: npt.NDArray[np.bool_] | None, b: npt.NDArray[np.bool_] | None) -> bool:
+    if a is None or b is None:
+        return a is b
+    return a.shape == b.shape and bool(np.array_equal(a, b))
 
 
 class PlanningGeometry:
@@ -70,6 +87,7 @@ class PlanningGeometry:
         settings: Settings,
         cache: GeometryCache | None = None,
         walls: Walls | None = None,
+        traversed: npt.NDArray[np.bool_] | None = None,
     ) -> None:
         radius = settings.grid.robot_radius_m
         #: The house's walls when known (an oracle strategy): a spot near an object
@@ -82,11 +100,13 @@ class PlanningGeometry:
             update={"robot_radius_m": radius + settings.planner.clearance_margin_m}
         )
         self._cache = cache
+        #: The cells of the robot's trail (:mod:`common.grid.trail`), navigable in both maps.
+        self.traversed = traversed
         #: Where the robot can go at all (reachability, spots, distances).
         self.gmap = (
-            GeometricMap(cells, info, tight)
+            GeometricMap(cells, info, tight, traversed)
             if cache is None
-            else cache.geometric_map(cells, info, tight)
+            else cache.geometric_map(cells, info, tight, traversed)
         )
         self._comfortable_params = comfortable
         self.info = info
@@ -211,8 +231,10 @@ class PlanningGeometry:
     def comfortable(self) -> GeometricMap:
         """The map inflated by the comfortable clearance (built on the first route)."""
         if self._cache is not None:
-            return self._cache.geometric_map(self.gmap.cells, self.info, self._comfortable_params)
-        return GeometricMap(self.gmap.cells, self.info, self._comfortable_params)
+            return self._cache.geometric_map(
+                self.gmap.cells, self.info, self._comfortable_params, self.traversed
+            )
+        return GeometricMap(self.gmap.cells, self.info, self._comfortable_params, self.traversed)
 
     def path_to(
         self, x_m: float, y_m: float, forbidden: Sequence[Circle] = ()

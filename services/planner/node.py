@@ -28,6 +28,7 @@ import numpy as np
 from common import keys
 from common.bus.service import Input, RequestHandler, TickContext
 from common.grid.occupancy import GridAssembler
+from common.grid.trail import Trail
 from common.ltlf.dfa import Dfa, dfa_from_msg
 from common.msgs import (
     DfaMsg,
@@ -89,7 +90,8 @@ class PlannerService:
         self.strategy = strategy
         self.period_ticks = max(1, round(1.0 / (settings.planner.rate_hz * settings.clock.dt_s)))
         self.inputs: Sequence[Input] = (
-            Input(keys.pose(r), PoseStamped, producer="sim_bridge", keep_last=1),
+            # Every pose since the last stage, for the trail (at 10 Hz, 5 per stage).
+            Input(keys.pose(r), PoseStamped, producer="sim_bridge", keep_last=16),
             Input(keys.grid(r), (GridSnapshot, GridDelta), producer="mapping"),
             Input(keys.frontiers(r), FrontierList, producer="mapping", keep_last=1),
             Input(keys.scene_graph(r), SceneGraph, producer="perception", keep_last=1),
@@ -99,6 +101,8 @@ class PlannerService:
         self.grid = GridAssembler()
         self.geometry_cache = GeometryCache()
         self.pose: Pose2D | None = None
+        #: Where the robot has been: navigable whatever the map has drawn since.
+        self.trail = Trail()
         self.frontiers = np.zeros((0, 2))
         self.scene: SceneGraph | None = None
         self.dfa_msg: DfaMsg | None = None
@@ -148,6 +152,7 @@ class PlannerService:
         "facing",
         "path_xy_m",
         "frontiers_seen",
+        "trail",
     )
 
     def _load_memory(self) -> Resumed | None:
@@ -189,9 +194,10 @@ class PlannerService:
         for msg in ctx.inbox.get(keys.grid(r), []):
             if isinstance(msg, GridSnapshot | GridDelta) and not self.grid.apply(msg):
                 ctx.counters["grid_deltas_rejected"] += 1
-        pose = ctx.latest(keys.pose(r))
-        if isinstance(pose, PoseStamped):
-            self.pose = pose.pose
+        for pose in ctx.inbox.get(keys.pose(r), []):
+            if isinstance(pose, PoseStamped):
+                self.pose = pose.pose
+                self.trail.add(pose.pose.x_m, pose.pose.y_m)
         frontiers = ctx.latest(keys.frontiers(r))
         if isinstance(frontiers, FrontierList):
             self.frontiers_seen = True
@@ -256,8 +262,9 @@ class PlannerService:
         oracle = self._oracle
         known = (oracle.cells, oracle.info) if oracle is not None else (cells, self.grid.info)
         walls = oracle.walls if oracle is not None else None
+        traversed = self.trail.mask(self.grid.info) if oracle is None else None
         geometry = PlanningGeometry(
-            *known, robot_xy, self.settings, self.geometry_cache, walls=walls
+            *known, robot_xy, self.settings, self.geometry_cache, walls=walls, traversed=traversed
         )
         decision = self.strategy.decide(inputs, geometry, self.settings)
         notes = list(decision.notes)

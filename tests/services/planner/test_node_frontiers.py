@@ -1,4 +1,5 @@
-"""The planner claims exploration done only once mapping's frontiers have arrived."""
+"""The planner claims exploration done only once mapping's frontiers have arrived, and
+not while a frontier lies behind a door the map closed after the robot came through."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import numpy as np
 from common import keys
 from common.bus.service import TickContext
 from common.msgs import (
+    Frontier,
     FrontierList,
     GridInfo,
     GridSnapshot,
@@ -82,3 +84,47 @@ def test_a_restarted_planner_resumes_its_memory(tmp_path: object) -> None:
     # Another strategy's memory is not taken.
     other = node.build(settings, argparse.Namespace(strategy="fuel", house="two_room"))
     assert other.resumed_stamp_s is None
+
+
+def door_closed_behind(robot: str) -> tuple[Header, GridSnapshot, FrontierList]:
+    """Two rooms; the 0.30 m door between them is closed by the planner's inflation (the
+    map drew its frame a cell wider after the robot passed); a frontier in the left room."""
+    header = Header(robot_id=robot, stamp_s=0.0, seq=0)
+    cells = np.zeros((40, 80), np.int8)
+    cells[:1, :] = cells[-1:, :] = cells[:, :1] = cells[:, -1:] = 100
+    cells[:, 39:41] = 100
+    cells[17:23, 39:41] = 0
+    info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=40, cols=80)
+    grid = GridSnapshot(header=header, info=info, cells=NDArray.from_array(cells))
+    frontier = Frontier(
+        frontier_id=1, x_m=0.4, y_m=1.0, centroid_x_m=0.3, centroid_y_m=1.0, size_cells=12
+    )
+    return header, grid, FrontierList(header=header, frontiers=(frontier,))
+
+
+def test_a_frontier_behind_the_door_the_robot_came_through_is_not_given_up() -> None:
+    def planner() -> node.PlannerService:
+        service = node.build(Settings(), argparse.Namespace(strategy="coexplore", house="two_room"))
+        service.supervisor.lookaround_done = True
+        return service
+
+    r = "robot1"
+    header, grid, frontiers = door_closed_behind(r)
+
+    def at(x: float) -> PoseStamped:
+        return PoseStamped(header=header, pose=Pose2D(x_m=x, y_m=1.0, yaw_rad=0.0))
+
+    # The robot drove from the left room through the door to x = 3 m.
+    came = planner()
+    tick(came, 1, {keys.grid(r): [grid], keys.pose(r): [at(1.0)], keys.frontiers(r): [frontiers]})
+    for n, x0 in enumerate(np.arange(1.0, 3.0, 0.3), start=2):
+        poses = [at(x) for x in np.linspace(x0, x0 + 0.3, 6)[1:]]
+        plan = tick(came, n, {keys.pose(r): poses, keys.frontiers(r): [frontiers]})
+    assert not plan.exploration_done
+    assert [w.kind for w in plan.waypoints] == ["frontier"]
+    # A robot put down at x = 3 m with the same map has no way there: exploration done.
+    dropped = planner()
+    plan = tick(
+        dropped, 1, {keys.grid(r): [grid], keys.pose(r): [at(3.0)], keys.frontiers(r): [frontiers]}
+    )
+    assert plan.exploration_done and not plan.waypoints
