@@ -58,8 +58,8 @@ from services.planner.strategies.base import (
 )
 from services.planner.strategies.frontier_then_target import (
     DORMANT_RADIUS_M,
-    DWELL_MARGIN_S,
     FORBIDDEN_MARGIN_M,
+    planned_dwell_s,
 )
 from services.planner.world_model import MissionView, PlanningInputs
 
@@ -228,7 +228,7 @@ class CoExplore:
             for category, successors in advancing.items():
                 v_m = min(values.value[s] for s in successors)
                 atoms = [a for a in dfa.atoms if mission.category(a) == category]
-                dwell = max(mission.dwell_s(a) for a in atoms) + DWELL_MARGIN_S
+                dwell = planned_dwell_s(max(mission.dwell_s(a) for a in atoms), settings)
                 for obj in objects:
                     if obj.category != category:
                         continue

@@ -30,15 +30,22 @@ from services.planner.world_model import PlanningInputs
 
 #: Extra clearance [m] kept from forbidden objects beyond r_visit.
 FORBIDDEN_MARGIN_M = 0.25
-#: Dwell this much longer than τ [s]: the monitor needs τ + its margin (2 s,
-#: ``MissionParams.dwell_margin_s``) of continuous presence, and the base some slack.
-DWELL_MARGIN_S = 3.0
+#: Slack [s] the base gets beyond the monitor's dwell (see :func:`planned_dwell_s`).
+DWELL_SLACK_S = 1.0
 #: A frontier waypoint closer than this [m] is where the robot already stands: going
 #: there shows nothing new (the lidar looks forward), so farther ones come first.
 NEAR_FRONTIER_M = 0.6
 #: Frontier waypoints within this distance [m] of a spot the robot has already reached
 #: are dormant (the space behind them could not be observed from there).
 DORMANT_RADIUS_M = 0.4
+
+
+def planned_dwell_s(tau_s: float, settings: Settings) -> float:
+    """How long [s] a mission waypoint has the robot stay for an atom of dwell ``tau_s``:
+    the monitor credits ℓ^λ_τ after τ + ``MissionParams.dwell_margin_s`` of continuous
+    presence (paper §III; the margin absorbs the estimate's error), and the base gets
+    DWELL_SLACK_S more (3 s over τ with the defaults)."""
+    return tau_s + settings.mission.dwell_margin_s + DWELL_SLACK_S
 
 
 class FrontierThenTarget:
@@ -87,7 +94,7 @@ class FrontierThenTarget:
                             value=settings.planner.v_max,
                             cost=0.0,
                             label=f"{atom}:{category}#{obj.object_id}",
-                            dwell_s=mission.dwell_s(atom) + DWELL_MARGIN_S,
+                            dwell_s=planned_dwell_s(mission.dwell_s(atom), settings),
                         )
                     )
         spots = self.frontiers.fresh(

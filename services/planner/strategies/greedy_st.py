@@ -36,7 +36,7 @@ from services.planner.strategies.exploration import (
     forbidden_regions,
     frontier_spots,
 )
-from services.planner.strategies.frontier_then_target import DORMANT_RADIUS_M, DWELL_MARGIN_S
+from services.planner.strategies.frontier_then_target import DORMANT_RADIUS_M, planned_dwell_s
 from services.planner.world_model import PlanningInputs
 
 
@@ -69,7 +69,7 @@ class GreedySt:
                 if spot is None or inside(spot, forbidden):
                     notes.append(f"{obj.category} #{obj.object_id}: no safe reachable spot")
                     continue
-                dwell = dwell_for(mission, obj.category) + DWELL_MARGIN_S
+                dwell = planned_dwell_s(dwell_for(mission, obj.category), settings)
                 label = f"{obj.category}#{obj.object_id}"
                 candidates.append(Waypoint("mission", spot[0], spot[1], p.v_max, 0.0, label, dwell))
             unseen = [c for c in subtasks if c not in mapped]

@@ -46,7 +46,7 @@ from services.planner.strategies.exploration import (
     forbidden_regions,
     frontier_spots,
 )
-from services.planner.strategies.frontier_then_target import DORMANT_RADIUS_M, DWELL_MARGIN_S
+from services.planner.strategies.frontier_then_target import DORMANT_RADIUS_M, planned_dwell_s
 from services.planner.world_model import MissionView, PlanningInputs
 
 
@@ -97,7 +97,7 @@ class PercepLtl:
             spot = target_spot(geometry, obj, settings)
             if spot is None or inside(spot, forbidden):
                 continue
-            dwell = dwell_for(mission, obj.category) + DWELL_MARGIN_S
+            dwell = planned_dwell_s(dwell_for(mission, obj.category), settings)
             label = f"{obj.category}#{obj.object_id}"
             targets.append(Waypoint("mission", spot[0], spot[1], p.v_max, 0.0, label, dwell))
         spots = frontier_spots(inputs, geometry, self.frontiers)

@@ -49,7 +49,7 @@ from services.planner.strategies.base import (
     target_spot,
 )
 from services.planner.strategies.exploration import banned_categories, forbidden_regions
-from services.planner.strategies.frontier_then_target import DWELL_MARGIN_S, FORBIDDEN_MARGIN_M
+from services.planner.strategies.frontier_then_target import FORBIDDEN_MARGIN_M, planned_dwell_s
 from services.planner.world_model import MissionView
 
 
@@ -192,7 +192,7 @@ def plan_tour(
                     q2 = settle(dfa, q2, frozenset())
                     if q2 in blocking:
                         continue
-                dwell = level + DWELL_MARGIN_S
+                dwell = planned_dwell_s(level, settings)
                 c2 = cost + d / speed + dwell
                 if c2 < best.get((q2, j), math.inf) - 1e-9:
                     best[(q2, j)] = c2

@@ -150,3 +150,17 @@ def test_a_visited_cluster_is_worth_nothing_afterwards() -> None:
     decide(strategy, there)
     again = decide(strategy, stage(hints))
     assert all(w.kind != "semantic_object" for w in again.waypoints)
+
+
+@pytest.mark.parametrize("margin_s", [0.0, 2.0, 5.0])
+def test_the_robot_stays_as_long_as_the_monitor_needs_and_a_second(margin_s: float) -> None:
+    """Mission waypoints dwell τ + the monitor's ``dwell_margin_s`` + 1 s: a user who
+    raises the monitor's margin need not touch the planner."""
+    settings = SETTINGS.model_copy(
+        update={"mission": SETTINGS.mission.model_copy(update={"dwell_margin_s": margin_s})}
+    )
+    inputs = stage((obj(1, "fridge", 4.0, 1.0),))
+    geometry = PlanningGeometry(inputs.cells, inputs.info, inputs.robot_xy_m, settings)
+    first = CoExplore().decide(inputs, geometry, settings).next
+    assert first is not None and first.kind == "mission"
+    assert first.dwell_s == pytest.approx(5.0 + margin_s + 1.0)

@@ -20,7 +20,7 @@ from services.mission.monitor import MissionModel, Proposition, SceneObject
 from services.planner.geometry import PlanningGeometry
 from services.planner.strategies.base import target_spot
 from services.planner.strategies.exploration import forbidden_regions
-from services.planner.strategies.frontier_then_target import DWELL_MARGIN_S
+from services.planner.strategies.frontier_then_target import planned_dwell_s
 from services.planner.strategies.tour import plan_tour
 from services.planner.world_model import MissionView
 
@@ -113,7 +113,7 @@ def _run(  # type: ignore[no-untyped-def]
         d = float(geometry.distance_step_avoiding(np.array([spot]), discs)[0][0])
         if not math.isfinite(d):
             return math.inf
-        cost += d / SPEED + stay + DWELL_MARGIN_S
+        cost += d / SPEED + planned_dwell_s(stay, SETTINGS)
         t = 0.0
         while True:
             state = model.step(state, spot[0], spot[1], scene, dt, 0.0)
