@@ -13,8 +13,13 @@ The robot is a disc of ``radius_m``. Motion is integrated in sub-steps of at mos
 centre closer than its radius to the centre of a blocked cell of the true occupancy is
 refused (the grid convention of navigable space, so a path through navigable cells is
 free): the base stops and reports a collision (once per contact), waits
-``blocked_retry_s`` and tries again (a different goal is taken at once). The robot
-therefore never passes through a wall. Paths planned with a margin of a few centimetres
+``blocked_retry_s`` and tries again (a different goal is taken at once). Like a local
+planner that drops the velocities that would collide (the dynamic window of Fox, Burgard &
+Thrun, IEEE RAM 1997), the retry first looks for a heading within 60° of the way on whose
+first few centimetres the bumper allows, turns to it and drives ``_ESCAPE_M`` along it,
+then follows the path again: a robot touching a corner with the path leading past it
+slides off instead of pushing into it for ever (at most ``_ESCAPES`` times per goal). The
+robot therefore never passes through a wall. Paths planned with a margin of a few centimetres
 over the radius are followed without contact (pure pursuit cuts corners a little).
 """
 
@@ -39,6 +44,18 @@ _SUBSTEP_S = 0.02
 _CONTACT_RELEASE_M = 0.03
 #: After a bumper contact the base turns in place until the carrot is this close to ahead.
 _ALIGNED_RAD = 0.05
+#: Escape headings tried after a contact: this far apart [rad], up to _ESCAPE_MAX_RAD off
+#: the way on (smallest first, left before right).
+_ESCAPE_STEP_RAD = math.radians(15.0)
+_ESCAPE_MAX_RAD = math.radians(60.0)
+#: An escape drives this far [m] at _ESCAPE_SPEED_MPS; a heading is open when the bumper
+#: allows every point _ESCAPE_PROBE_M [m] along it (from the millimetres of the first
+#: sub-step at low speed).
+_ESCAPE_M = 0.08
+_ESCAPE_SPEED_MPS = 0.2
+_ESCAPE_PROBE_M = (0.005, 0.01, 0.02, 0.03, 0.04)
+#: Escapes per goal (a goal into a wall must not crawl along it for ever).
+_ESCAPES = 3
 #: How many segments ahead of the current one the projection may jump.
 _PROGRESS_WINDOW = 50
 
@@ -98,6 +115,10 @@ class _Follow:
     turn_left_rad: float = 0.0
     #: after a bumper contact: turn in place to the carrot before driving again
     align: bool = False
+    #: after a bumper contact: the heading [rad] to slide off along, and how far is left
+    escape_rad: float | None = None
+    escape_left_m: float = 0.0
+    escapes: int = 0
 
 
 @dataclass
@@ -174,8 +195,12 @@ class DiffDriveBase:
             follow.blocked_s += h_s
             if follow.blocked_s >= self.params.blocked_retry_s - 1e-9:
                 # Then face the way on before moving (an arc from a bad heading hits the
-                # same obstacle again), as a local planner rotates in place.
+                # same obstacle again), as a local planner rotates in place; or, if the way
+                # on itself is refused, slide off along a heading near it that is not.
                 follow.status, follow.blocked_s, follow.align = "following", 0.0, True
+                follow.escape_rad = self._escape_heading(follow)
+                if follow.escape_rad is not None:
+                    follow.escape_left_m, follow.escapes = _ESCAPE_M, follow.escapes + 1
         if follow is None or follow.status in ("stopped", "blocked", "done", "idle"):
             return 0.0, 0.0
         p = self.params
@@ -186,6 +211,8 @@ class DiffDriveBase:
                 w = min(p.w_max_radps, math.sqrt(2.0 * p.alpha_max_radps2 * left), left / h_s)
                 return 0.0, math.copysign(w, follow.turn_left_rad)
             follow.status = "following"
+        if follow.escape_rad is not None:
+            return self._escape_command(follow, h_s)
         path = follow.path
         goal_x, goal_y = float(path[-1, 0]), float(path[-1, 1])
         dist_goal = math.hypot(goal_x - self.x_m, goal_y - self.y_m)
@@ -223,6 +250,56 @@ class DiffDriveBase:
             w = math.copysign(p.w_max_radps, w)
             v = abs(w / curvature)
         return v, w
+
+    def _allowed(self, x_m: float, y_m: float) -> bool:
+        """Whether the bumper lets the centre move from where it is to (x, y) (the rule of
+        :meth:`_integrate`)."""
+        now = self.clearance_at(self.x_m, self.y_m)
+        new = self.clearance_at(x_m, y_m)
+        return not (new < self.params.radius_m - 1e-9 and new < now - 1e-9)
+
+    def _escape_heading(self, follow: _Follow) -> float | None:
+        """After a contact: None when the way on (the carrot's bearing) is open or the
+        goal has used its escapes; else the nearest heading to it, within
+        _ESCAPE_MAX_RAD, whose first centimetres the bumper allows (None if none)."""
+        if follow.escapes >= _ESCAPES or follow.path.shape[0] == 0:
+            return None
+        path = follow.path
+        arc = float(follow.tail_m[0]) - self._advance(follow, path)
+        tx, ty = self._carrot(follow, path, arc + self.params.lookahead_m)
+        if math.hypot(tx - self.x_m, ty - self.y_m) < 1e-9:
+            return None
+        bearing = math.atan2(ty - self.y_m, tx - self.x_m)
+
+        def open_along(heading: float) -> bool:
+            return all(
+                self._allowed(self.x_m + d * math.cos(heading), self.y_m + d * math.sin(heading))
+                for d in _ESCAPE_PROBE_M
+            )
+
+        if open_along(bearing):
+            return None
+        steps = round(_ESCAPE_MAX_RAD / _ESCAPE_STEP_RAD)
+        for k in range(1, steps + 1):
+            for sign in (1.0, -1.0):
+                heading = wrap_angle(bearing + sign * k * _ESCAPE_STEP_RAD)
+                if open_along(heading):
+                    return heading
+        return None
+
+    def _escape_command(self, follow: _Follow, h_s: float) -> tuple[float, float]:
+        """Turn in place to the escape heading, then drive straight along it."""
+        assert follow.escape_rad is not None
+        p = self.params
+        alpha = wrap_angle(follow.escape_rad - self.yaw_rad)
+        if abs(alpha) > _ALIGNED_RAD and follow.escape_left_m >= _ESCAPE_M:
+            w = min(p.w_max_radps, math.sqrt(2.0 * p.alpha_max_radps2 * abs(alpha)))
+            return 0.0, math.copysign(w, alpha)
+        follow.escape_left_m -= abs(self.v_mps) * h_s
+        if follow.escape_left_m <= 0.0:
+            follow.escape_rad, follow.align = None, True  # then face the way on again
+            return 0.0, 0.0
+        return min(_ESCAPE_SPEED_MPS, p.v_max_mps), 0.0
 
     def _advance(self, follow: _Follow, path: npt.NDArray[np.float64]) -> float:
         """Move ``progress`` to the segment nearest the robot (never backwards, within a

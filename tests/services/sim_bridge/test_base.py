@@ -264,3 +264,39 @@ def test_after_a_contact_the_base_faces_the_path_before_driving_on() -> None:
     assert base.status == "done"
     assert base.x_m > 3.3
     assert base.collisions == 1
+
+
+def _touching_the_south_wall(house: House) -> tuple[float, float]:
+    """A spot 2 m along the south wall whose clearance is the radius exactly (the robot
+    in contact)."""
+    base = _base(2.0, 1.0, house=house)
+    y = 1.0
+    while base.clearance_at(2.0, y - 0.005) >= PARAMS.radius_m:
+        y -= 0.005
+    return 2.0, y
+
+
+def test_a_path_grazing_the_wall_is_slid_off_not_pushed_into_for_ever() -> None:
+    house = one_room_house(width_m=10.0, depth_m=3.0)
+    x, y = _touching_the_south_wall(house)
+    # The path first dips 3 cm into the wall's range, then runs along the room.
+    path = np.array([[x, y], [x + 0.2, y - 0.03], [x + 3.0, y + 0.5]])
+    base = _base(x, y, -0.15, house=house)
+    goal = BaseGoal(path, goal_id=1)
+    for _ in range(300):
+        base.step(0.1, goal)
+        assert base.clearance_at(base.x_m, base.y_m) >= PARAMS.radius_m - 0.03
+        if base.status == "done":
+            break
+    assert base.status == "done"
+    assert math.hypot(base.x_m - (x + 3.0), base.y_m - (y + 0.5)) <= PARAMS.goal_tolerance_m
+
+
+def test_a_goal_straight_into_a_wall_slides_a_little_then_gives_up() -> None:
+    base = _base(3.0, 1.8)
+    goal = BaseGoal(np.array([[3.0, 1.8], [7.0, 1.8]]), goal_id=1)
+    for _ in range(300):
+        base.step(0.1, goal)
+    assert base.status == "blocked" and base.x_m < 5.0 - PARAMS.radius_m + 0.05
+    # At most _ESCAPES slides of 8 cm each, within 60 degrees of the way on.
+    assert abs(base.y_m - 1.8) <= 3 * 0.08 * math.sin(math.radians(60.0)) + 0.05
