@@ -33,8 +33,15 @@ De Giacomo & Vardi 2013) carried out symbolically on BDDs:
    transition function with successors replaced by their classes, kept as a reduced
    multi-terminal decision diagram over the atoms, so equal signatures are equal keys.
 
-Transitions are never enumerated over 2^|AP|: the guards come out of the diagrams as
-disjoint cubes.
+Transitions are never enumerated over 2^|AP|: the automaton keeps the reduced diagram
+of its classes' signatures as its transitions (:class:`common.ltlf.dfa.GuardDiagram`),
+and the guards come out of it as disjoint cubes when they are read.
+
+Two end-of-trace facts prune states that could only be told apart from the sink (or
+from "accept everything") by exploring them: ``G ψ`` is false at every step when ψ is
+false at every last step (``G F X p``: ``X`` needs a next step), ``F ψ`` is true at
+every step when ψ is true at every last step; both extend to ``G a & G b`` and
+``F a | F b`` (:meth:`_Progression.at_end`).
 
 Nothing recurses on the depth of the formula (the BDD operations recurse on variable
 levels only), and every compilation runs within :class:`common.ltlf.params.CompileLimits`
@@ -48,11 +55,10 @@ import os
 import resource
 import sys
 import time
-from collections import deque
 from collections.abc import Callable, Container, Sequence
 
 from common.ltlf.bdd import FALSE, TRUE, Bdd
-from common.ltlf.dfa import Cube, Dfa, Edge
+from common.ltlf.dfa import Cube, Dfa, Edge, GuardDiagram
 from common.ltlf.params import CompileLimits
 from common.ltlf.parser import parse
 from common.ltlf.semantics import holds_on_empty, nnf, postorder
@@ -192,6 +198,7 @@ class _Progression:
         self.constraint = TRUE
         self._canon: dict[int, int] = {}
         self._cut_seen: set[int] = set()
+        self._at_end: dict[int, int] = {}
 
     def obligation(self, strong: bool, f: Formula) -> int:
         key = (strong, f)
@@ -236,11 +243,25 @@ class _Progression:
         if isinstance(f, Not):  # NNF: the operand is an atom
             return b.neg(value(f.operand))
         if isinstance(f, And):
+            # G a & G b = G (a & b): false if no last step satisfies a & b.
+            last = TRUE
+            for g in f.operands:
+                if isinstance(g, Always):
+                    last = b.and_(last, self.at_end(value(g)))
+            if last == FALSE:
+                return FALSE
             r = TRUE
             for g in f.operands:
                 r = b.and_(r, value(g))
             return r
         if isinstance(f, Or):
+            # F a | F b = F (a | b): true if every last step satisfies a | b.
+            last = FALSE
+            for g in f.operands:
+                if isinstance(g, Eventually):
+                    last = b.or_(last, self.at_end(value(g)))
+            if last == TRUE:
+                return TRUE
             r = FALSE
             for g in f.operands:
                 r = b.or_(r, value(g))
@@ -250,9 +271,15 @@ class _Progression:
         if isinstance(f, WeakNext):
             return self.obligation(False, f.operand)
         if isinstance(f, Eventually):
-            return b.or_(value(f.operand), self.obligation(True, f))
+            now = value(f.operand)
+            if self.at_end(now) == TRUE:  # the last step satisfies the operand
+                return TRUE
+            return b.or_(now, self.obligation(True, f))
         if isinstance(f, Always):
-            return b.and_(value(f.operand), self.obligation(False, f))
+            now = value(f.operand)
+            if self.at_end(now) == FALSE:  # no last step satisfies the operand
+                return FALSE
+            return b.and_(now, self.obligation(False, f))
         if isinstance(f, Until):
             later = b.and_(value(f.left), self.obligation(True, f))
             return b.or_(value(f.right), later)
@@ -347,6 +374,41 @@ class _Progression:
             memo[u] = self.canonical(b.ite(self.unfold(f), chi, clo))
         return memo[root]
 
+    def at_end(self, u: int) -> int:
+        """The function of the atoms that an unfolding ``u`` is at the last step of a
+        trace (obligations at their end values, N false and WN true).
+
+        ``G ψ`` holds at no step if ``ψ`` fails at every last step, and ``F ψ`` at every
+        step if ``ψ`` holds at every last step: the unfoldings use this so that, e.g.,
+        ``G F X p`` (never true on a finite trace) is no state at all."""
+        b, n, memo = self.bdd, self.n_atoms, self._at_end
+        if u <= TRUE:
+            return u
+        stack = [u]
+        while stack:
+            w = stack[-1]
+            if w in memo:
+                stack.pop()
+                continue
+            if b.var[w] >= n:
+                strong, _ = self._obligations[b.var[w] - n]
+                child = b.lo[w] if strong else b.hi[w]
+                if child > TRUE and child not in memo:
+                    stack.append(child)
+                    continue
+                memo[w] = child if child <= TRUE else memo[child]
+            else:
+                lo, hi = b.lo[w], b.hi[w]
+                pending = [c for c in (lo, hi) if c > TRUE and c not in memo]
+                if pending:
+                    stack.extend(pending)
+                    continue
+                memo[w] = b.mk(
+                    b.var[w], lo if lo <= TRUE else memo[lo], hi if hi <= TRUE else memo[hi]
+                )
+            stack.pop()
+        return memo[u]
+
     def final(self, u: int) -> bool:
         """Whether a residual holds at the end of the trace (N false, WN true)."""
         b = self.bdd
@@ -440,31 +502,6 @@ class _AtomLayer:
             lab.append(u)
         sigs = [lab[r] if r >= 0 else -1 - classes[-1 - r] for r in self.roots]
         return sigs, nodes
-
-
-#: A work item that only restores a cube entry on the way back up.
-_RESET = -(1 << 62)
-
-
-def _paths(nodes: Sequence[tuple[int, int, int]], root: int, n: int) -> dict[int, list[Cube]]:
-    """Leaf class -> disjoint cubes of the paths reaching it, false branches first."""
-    out: dict[int, list[Cube]] = {}
-    cube = [-1] * n
-    stack: list[tuple[int, int, int]] = [(root, -1, 0)]
-    while stack:
-        u, var, val = stack.pop()
-        if var >= 0:
-            cube[var] = val
-        if u == _RESET:
-            continue
-        if u < 0:
-            out.setdefault(-1 - u, []).append(tuple(cube))
-            continue
-        v, lo, hi = nodes[u]
-        stack.append((_RESET, v, -1))
-        stack.append((hi, v, 1))
-        stack.append((lo, v, 0))
-    return out
 
 
 def merge_cubes(cubes: Sequence[Cube], limit: int = 64) -> tuple[Cube, ...]:
@@ -588,31 +625,75 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
     representative: dict[int, int] = {}
     for s, c in enumerate(classes):
         representative.setdefault(c, s)
+    class_of, diagram, targets = _number_states(
+        nodes, {c: sigs[s] for c, s in representative.items()}, classes[0], budget
+    )
+    n = len(alphabet)
+    edges: list[tuple[Edge, ...]] = []
+    # Guards of mission-sized automata are written out and merged for reading; larger
+    # ones keep the diagram's disjoint path cubes (as MONA prints them), written out
+    # only when read.
+    tidy = len(class_of) <= MERGE_MAX_STATES
+    for q, out in enumerate(targets):
+        budget.tick(every=64)
+        if tidy:
+            paths = diagram.paths(q, n)
+            edges.append(tuple(Edge(t, merge_cubes(paths[t])) for t in out))
+        else:
+            edges.append(diagram.lazy_edges(q, out, n))
+    accepting = frozenset(q for q, c in enumerate(class_of) if final[representative[c]])
+    return Dfa(atoms=alphabet, initial=0, accepting=accepting, edges=tuple(edges), diagram=diagram)
 
-    # Breadth-first numbering from the initial class.
-    order: dict[int, int] = {classes[0]: 0}
-    paths: dict[int, dict[int, list[Cube]]] = {}
-    queue = deque([classes[0]])
-    while queue:
-        c = queue.popleft()
-        budget.tick(every=8)
-        paths[c] = _paths(nodes, sigs[representative[c]], len(alphabet))
-        for target in paths[c]:
-            if target not in order:
-                order[target] = len(order)
-                queue.append(target)
 
-    edges: list[tuple[Edge, ...]] = [()] * len(order)
-    accepting: set[int] = set()
-    # Guards of mission-sized automata are merged for reading; larger ones keep the
-    # disjoint path cubes of the diagram (as MONA prints them).
-    tidy = len(order) <= MERGE_MAX_STATES
-    for c, q in order.items():
+def _number_states(
+    nodes: Sequence[tuple[int, int, int]], class_root: dict[int, int], initial: int, budget: _Budget
+) -> tuple[list[int], GuardDiagram, list[list[int]]]:
+    """States numbered breadth-first from the initial class, each one's successors taken
+    in the order of their first path (false branches first): the class of each state,
+    the transition diagram over state numbers (nodes of reachable states only), and the
+    sorted targets out of each state.
+
+    ``nodes`` is the signature diagram (children first, leaves ``-1 - class``)."""
+    number: dict[int, int] = {initial: 0}
+    class_of = [initial]
+    reachable = bytearray(len(nodes))
+    targets: list[list[int]] = []
+    q = 0
+    while q < len(class_of):
         budget.tick(every=8)
-        out = sorted(paths[c].items(), key=lambda item: order[item[0]])
-        edges[q] = tuple(
-            Edge(order[t], merge_cubes(cubes) if tidy else tuple(cubes)) for t, cubes in out
-        )
-        if final[representative[c]]:
-            accepting.add(q)
-    return Dfa(atoms=alphabet, initial=0, accepting=frozenset(accepting), edges=tuple(edges))
+        found: dict[int, None] = {}
+        visited: set[int] = set()
+        stack = [class_root[class_of[q]]]
+        while stack:
+            u = stack.pop()
+            if u < 0:
+                found.setdefault(-1 - u, None)
+            elif u not in visited:
+                visited.add(u)
+                reachable[u] = 1
+                _, lo, hi = nodes[u]
+                stack.append(hi)
+                stack.append(lo)
+        for c in found:
+            if c not in number:
+                number[c] = len(class_of)
+                class_of.append(c)
+        targets.append(sorted(number[c] for c in found))
+        q += 1
+
+    index: dict[int, int] = {}
+    var: list[int] = []
+    lo_out: list[int] = []
+    hi_out: list[int] = []
+
+    def ref(u: int) -> int:
+        return -1 - number[-1 - u] if u < 0 else index[u]
+
+    for k, (v, lo, hi) in enumerate(nodes):
+        if reachable[k]:
+            index[k] = len(var)
+            var.append(v)
+            lo_out.append(ref(lo))
+            hi_out.append(ref(hi))
+    roots = [ref(class_root[c]) for c in class_of]
+    return class_of, GuardDiagram(var, lo_out, hi_out, roots), targets

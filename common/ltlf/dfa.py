@@ -5,14 +5,15 @@ names outside :attr:`Dfa.atoms` are ignored). Transitions are symbolic: each edg
 a state carries a guard in disjunctive normal form, a tuple of cubes with one entry per
 atom (1 true, 0 false, -1 either), the encoding of :class:`common.msgs.DfaEdge`. The
 guards out of a state are disjoint and cover Σ, so the automaton is deterministic and
-complete (the rejecting sink, when there is one, is a state).
+complete (the rejecting sink, when there is one, is a state). A compiled automaton
+keeps its transitions as one shared decision diagram (:class:`GuardDiagram`) and writes
+an edge's cubes out only when they are read.
 """
 
 from __future__ import annotations
 
 from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
 
 from common.msgs import AtomSpec, DfaEdge, DfaMsg, Header
 
@@ -36,20 +37,137 @@ def cube_masks(cube: Cube) -> tuple[int, int]:
     return care, value
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
+class GuardDiagram:
+    """The transition functions of all states as one reduced ordered decision diagram
+    over the atoms (the form MONA keeps its transitions in): δ(q, ·) is the diagram at
+    ``roots[q]``.
+
+    Node k tests atom ``var[k]`` (an index into :attr:`Dfa.atoms`) and goes to ``lo[k]``
+    if it is false, ``hi[k]`` if true; a reference ``c < 0`` is the target state
+    ``-1 - c``. Children come before their parents (``0 <= c < k``), so every walk ends.
+    """
+
+    var: Sequence[int]
+    lo: Sequence[int]
+    hi: Sequence[int]
+    roots: Sequence[int]
+
+    def target(self, q: StateId, symbol_mask: int) -> StateId:
+        """δ(q, σ) for the symbol as a bit mask over the atoms: one test per level."""
+        u = self.roots[q]
+        var, lo, hi = self.var, self.lo, self.hi
+        while u >= 0:
+            u = hi[u] if symbol_mask >> var[u] & 1 else lo[u]
+        return -1 - u
+
+    def paths(self, q: StateId, n_atoms: int) -> dict[StateId, list[Cube]]:
+        """Target state -> the disjoint cubes of the paths from ``roots[q]`` to it, false
+        branches first (targets in order of their first path)."""
+        out: dict[StateId, list[Cube]] = {}
+        cube = [-1] * n_atoms
+        var, lo, hi = self.var, self.lo, self.hi
+        # Items (node, atom, value): set cube[atom] = value, then visit node; node
+        # _RESTORE only puts the atom back to "either" on the way up.
+        stack: list[tuple[int, int, int]] = [(self.roots[q], -1, 0)]
+        while stack:
+            u, atom, val = stack.pop()
+            if atom >= 0:
+                cube[atom] = val
+            if u == _RESTORE:
+                continue
+            if u < 0:
+                out.setdefault(-1 - u, []).append(tuple(cube))
+                continue
+            v = var[u]
+            stack.append((_RESTORE, v, -1))
+            stack.append((hi[u], v, 1))
+            stack.append((lo[u], v, 0))
+        return out
+
+    def lazy_edges(self, q: StateId, targets: Iterable[StateId], n_atoms: int) -> tuple[Edge, ...]:
+        """The edges out of q towards ``targets``, their cubes written out when read."""
+        state = _StateGuards(self, q, n_atoms)
+        return tuple(Edge.from_diagram(t, state) for t in targets)
+
+
+#: A work item of :meth:`GuardDiagram.paths` that only restores a cube entry.
+_RESTORE = -(1 << 62)
+
+
+class _StateGuards:
+    """The guards out of one state, written out as cubes from the diagram on first use."""
+
+    __slots__ = ("_cubes", "diagram", "n_atoms", "q")
+
+    def __init__(self, diagram: GuardDiagram, q: StateId, n_atoms: int) -> None:
+        self.diagram = diagram
+        self.q = q
+        self.n_atoms = n_atoms
+        self._cubes: dict[StateId, list[Cube]] | None = None
+
+    def cubes(self, target: StateId) -> tuple[Cube, ...]:
+        if self._cubes is None:
+            self._cubes = self.diagram.paths(self.q, self.n_atoms)
+        return tuple(self._cubes.get(target, ()))
+
+
 class Edge:
-    """A transition to ``target`` taken by the symbols matching any of ``cubes``."""
+    """A transition to ``target`` taken by the symbols matching any of ``cubes``.
 
-    target: StateId
-    cubes: tuple[Cube, ...]
+    The cubes are given, or (:meth:`from_diagram`) written out of the automaton's
+    :class:`GuardDiagram` when first read: an automaton with millions of guard cubes
+    costs nothing until someone reads them. Edges are equal when their targets and
+    cubes are.
+    """
 
-    @cached_property
-    def _masks(self) -> tuple[tuple[int, int], ...]:
-        return tuple(cube_masks(c) for c in self.cubes)
+    __slots__ = ("_cubes", "_masks", "_state", "target")
+
+    def __init__(self, target: StateId, cubes: Iterable[Cube]) -> None:
+        self.target = target
+        self._cubes: tuple[Cube, ...] | None = tuple(cubes)
+        self._masks: tuple[tuple[int, int], ...] | None = None
+        self._state: _StateGuards | None = None
+
+    @classmethod
+    def from_diagram(cls, target: StateId, state: _StateGuards) -> Edge:
+        edge = cls(target, ())
+        edge._cubes = None
+        edge._state = state
+        return edge
+
+    @property
+    def cubes(self) -> tuple[Cube, ...]:
+        if self._cubes is None:
+            assert self._state is not None
+            self._cubes = self._state.cubes(self.target)
+        return self._cubes
+
+    @property
+    def is_written_out(self) -> bool:
+        """Whether the cubes are at hand (given, or already produced from the diagram)."""
+        return self._cubes is not None
 
     def matches(self, symbol_mask: int) -> bool:
         """Whether the symbol (as a bit mask over the DFA's atoms) satisfies the guard."""
+        state = self._state
+        if state is not None and self._cubes is None:
+            return state.diagram.target(state.q, symbol_mask) == self.target
+        if self._masks is None:
+            self._masks = tuple(cube_masks(c) for c in self.cubes)
         return any(symbol_mask & care == value for care, value in self._masks)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Edge):
+            return NotImplemented
+        return self.target == other.target and self.cubes == other.cubes
+
+    def __hash__(self) -> int:
+        return hash((self.target, self.cubes))
+
+    def __repr__(self) -> str:
+        cubes = repr(self._cubes) if self._cubes is not None else "<from the diagram>"
+        return f"Edge(target={self.target}, cubes={cubes})"
 
 
 @dataclass(frozen=True)
@@ -57,13 +175,17 @@ class Dfa:
     """A complete deterministic automaton with symbolic guards.
 
     ``edges[q]`` lists the transitions out of state q, at most one per target state;
-    states are ``0 .. n_states - 1``.
+    states are ``0 .. n_states - 1``. A compiled automaton also carries its
+    transitions as a :class:`GuardDiagram` (``diagram``), which :func:`step` follows
+    and from which the edges' cubes are written out on demand; it takes no part in
+    equality.
     """
 
     atoms: tuple[str, ...]
     initial: StateId
     accepting: frozenset[StateId]
     edges: tuple[tuple[Edge, ...], ...]
+    diagram: GuardDiagram | None = field(default=None, repr=False, compare=False)
     _index: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -71,11 +193,14 @@ class Dfa:
         n = len(self.edges)
         if not 0 <= self.initial < n:
             raise ValueError(f"initial state {self.initial} out of range")
+        if self.diagram is not None and len(self.diagram.roots) != n:
+            raise ValueError(f"{len(self.diagram.roots)} diagram roots for {n} states")
+        width = len(self.atoms)
         for q, out in enumerate(self.edges):
             for e in out:
                 if not 0 <= e.target < n:
                     raise ValueError(f"edge {q} -> {e.target} out of range")
-                if set(map(len, e.cubes)) - {len(self.atoms)}:
+                if e.is_written_out and any(len(c) != width for c in e.cubes):
                     raise ValueError(f"edge {q} -> {e.target}: cube length != number of atoms")
 
     @property
@@ -103,6 +228,8 @@ class Dfa:
 def step(dfa: Dfa, q: StateId, symbol: Collection[str]) -> StateId:
     """δ(q, σ): the state after reading ``symbol`` in state q."""
     mask = dfa.symbol_mask(symbol)
+    if dfa.diagram is not None:
+        return dfa.diagram.target(q, mask)
     for e in dfa.edges[q]:
         if e.matches(mask):
             return e.target
