@@ -37,11 +37,9 @@ Transitions are never enumerated over 2^|AP|: the automaton keeps the reduced di
 of its classes' signatures as its transitions (:class:`common.ltlf.dfa.GuardDiagram`),
 and the guards come out of it as disjoint cubes when they are read.
 
-Two end-of-trace facts prune states that could only be told apart from the sink (or
-from "accept everything") by exploring them: ``G ψ`` is false at every step when ψ is
-false at every last step (``G F X p``: ``X`` needs a next step), ``F ψ`` is true at
-every step when ψ is true at every last step; both extend to ``G a & G b`` and
-``F a | F b`` (:meth:`_Progression.at_end`).
+Before unfolding, the NNF is simplified by its values at the last step
+(:mod:`common.ltlf.end_values`: ``G F X p`` is false, ``F WX p`` true), so that states
+only minimisation could tell from the sink are not explored.
 
 Nothing recurses on the depth of the formula (the BDD operations recurse on variable
 levels only), and every compilation runs within :class:`common.ltlf.params.CompileLimits`
@@ -59,6 +57,7 @@ from collections.abc import Callable, Container, Sequence
 
 from common.ltlf.bdd import FALSE, TRUE, Bdd
 from common.ltlf.dfa import Cube, Dfa, Edge, GuardDiagram
+from common.ltlf.end_values import prune_by_end_values
 from common.ltlf.params import CompileLimits
 from common.ltlf.parser import parse
 from common.ltlf.semantics import holds_on_empty, nnf, postorder
@@ -198,7 +197,6 @@ class _Progression:
         self.constraint = TRUE
         self._canon: dict[int, int] = {}
         self._cut_seen: set[int] = set()
-        self._at_end: dict[int, int] = {}
 
     def obligation(self, strong: bool, f: Formula) -> int:
         key = (strong, f)
@@ -243,25 +241,11 @@ class _Progression:
         if isinstance(f, Not):  # NNF: the operand is an atom
             return b.neg(value(f.operand))
         if isinstance(f, And):
-            # G a & G b = G (a & b): false if no last step satisfies a & b.
-            last = TRUE
-            for g in f.operands:
-                if isinstance(g, Always):
-                    last = b.and_(last, self.at_end(value(g)))
-            if last == FALSE:
-                return FALSE
             r = TRUE
             for g in f.operands:
                 r = b.and_(r, value(g))
             return r
         if isinstance(f, Or):
-            # F a | F b = F (a | b): true if every last step satisfies a | b.
-            last = FALSE
-            for g in f.operands:
-                if isinstance(g, Eventually):
-                    last = b.or_(last, self.at_end(value(g)))
-            if last == TRUE:
-                return TRUE
             r = FALSE
             for g in f.operands:
                 r = b.or_(r, value(g))
@@ -271,15 +255,9 @@ class _Progression:
         if isinstance(f, WeakNext):
             return self.obligation(False, f.operand)
         if isinstance(f, Eventually):
-            now = value(f.operand)
-            if self.at_end(now) == TRUE:  # the last step satisfies the operand
-                return TRUE
-            return b.or_(now, self.obligation(True, f))
+            return b.or_(value(f.operand), self.obligation(True, f))
         if isinstance(f, Always):
-            now = value(f.operand)
-            if self.at_end(now) == FALSE:  # no last step satisfies the operand
-                return FALSE
-            return b.and_(now, self.obligation(False, f))
+            return b.and_(value(f.operand), self.obligation(False, f))
         if isinstance(f, Until):
             later = b.and_(value(f.left), self.obligation(True, f))
             return b.or_(value(f.right), later)
@@ -373,41 +351,6 @@ class _Progression:
             clo = lo if lo <= TRUE else memo[lo]
             memo[u] = self.canonical(b.ite(self.unfold(f), chi, clo))
         return memo[root]
-
-    def at_end(self, u: int) -> int:
-        """The function of the atoms that an unfolding ``u`` is at the last step of a
-        trace (obligations at their end values, N false and WN true).
-
-        ``G ψ`` holds at no step if ``ψ`` fails at every last step, and ``F ψ`` at every
-        step if ``ψ`` holds at every last step: the unfoldings use this so that, e.g.,
-        ``G F X p`` (never true on a finite trace) is no state at all."""
-        b, n, memo = self.bdd, self.n_atoms, self._at_end
-        if u <= TRUE:
-            return u
-        stack = [u]
-        while stack:
-            w = stack[-1]
-            if w in memo:
-                stack.pop()
-                continue
-            if b.var[w] >= n:
-                strong, _ = self._obligations[b.var[w] - n]
-                child = b.lo[w] if strong else b.hi[w]
-                if child > TRUE and child not in memo:
-                    stack.append(child)
-                    continue
-                memo[w] = child if child <= TRUE else memo[child]
-            else:
-                lo, hi = b.lo[w], b.hi[w]
-                pending = [c for c in (lo, hi) if c > TRUE and c not in memo]
-                if pending:
-                    stack.extend(pending)
-                    continue
-                memo[w] = b.mk(
-                    b.var[w], lo if lo <= TRUE else memo[lo], hi if hi <= TRUE else memo[hi]
-                )
-            stack.pop()
-        return memo[u]
 
     def final(self, u: int) -> bool:
         """Whether a residual holds at the end of the trace (N false, WN true)."""
@@ -582,7 +525,7 @@ def compile_ltlf(
 
 def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit: int) -> Dfa:
     prog = _Progression(alphabet, budget)
-    g = nnf(f)
+    g = prune_by_end_values(nnf(f), alphabet)
     prog.declare_obligations(g)
     # BDD operations recurse once per variable level.
     sys.setrecursionlimit(max(base_limit, 3 * (len(alphabet) + len(prog._obligations)) + 1000))
