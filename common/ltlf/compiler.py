@@ -81,8 +81,11 @@ from common.ltlf.syntax import (
 
 #: BDD nodes [count] beyond which no more entailment clauses are added to C.
 CONSTRAINT_MAX_NODES = 200_000
-#: Automata with at most this many states get merged guards (:func:`merge_cubes`).
+#: Automata with at most this many states and guard cubes [count] get their guards
+#: written out and merged at once (:func:`merge_cubes`): mission automata, read by
+#: people; larger ones keep the diagram's path cubes, written out when read.
 MERGE_MAX_STATES = 64
+MERGE_MAX_CUBES = 512
 
 
 class FormulaTooLarge(ValueError):
@@ -499,7 +502,8 @@ def compile_ltlf(
 
     ``atoms`` fixes the alphabet and the order of cube entries; by default the formula's
     atoms in order of first occurrence. Atoms listed but absent from the formula are
-    don't-cares. States are numbered breadth-first from the initial state 0.
+    don't-cares. States are numbered in the order the exploration first reached them
+    (breadth-first over residuals), the initial state 0.
     ``limits`` bounds the work (default :class:`CompileLimits`); past a bound the
     compilation stops with :class:`FormulaTooLarge`.
     """
@@ -568,75 +572,18 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
     representative: dict[int, int] = {}
     for s, c in enumerate(classes):
         representative.setdefault(c, s)
-    class_of, diagram, targets = _number_states(
-        nodes, {c: sigs[s] for c, s in representative.items()}, classes[0], budget
+    # Classes are numbered in the order of their first explored state: 0 is the initial.
+    diagram = GuardDiagram(
+        [v for v, _, _ in nodes],
+        [lo for _, lo, _ in nodes],
+        [hi for _, _, hi in nodes],
+        [sigs[representative[c]] for c in range(n_classes)],
     )
-    n = len(alphabet)
+    accepting = frozenset(c for c in range(n_classes) if final[representative[c]])
+    if n_classes > MERGE_MAX_STATES or diagram.n_cubes() > MERGE_MAX_CUBES:
+        return Dfa.from_diagram(alphabet, 0, accepting, diagram)
     edges: list[tuple[Edge, ...]] = []
-    # Guards of mission-sized automata are written out and merged for reading; larger
-    # ones keep the diagram's disjoint path cubes (as MONA prints them), written out
-    # only when read.
-    tidy = len(class_of) <= MERGE_MAX_STATES
-    for q, out in enumerate(targets):
-        budget.tick(every=64)
-        if tidy:
-            paths = diagram.paths(q, n)
-            edges.append(tuple(Edge(t, merge_cubes(paths[t])) for t in out))
-        else:
-            edges.append(diagram.lazy_edges(q, out, n))
-    accepting = frozenset(q for q, c in enumerate(class_of) if final[representative[c]])
-    return Dfa(atoms=alphabet, initial=0, accepting=accepting, edges=tuple(edges), diagram=diagram)
-
-
-def _number_states(
-    nodes: Sequence[tuple[int, int, int]], class_root: dict[int, int], initial: int, budget: _Budget
-) -> tuple[list[int], GuardDiagram, list[list[int]]]:
-    """States numbered breadth-first from the initial class, each one's successors taken
-    in the order of their first path (false branches first): the class of each state,
-    the transition diagram over state numbers (nodes of reachable states only), and the
-    sorted targets out of each state.
-
-    ``nodes`` is the signature diagram (children first, leaves ``-1 - class``)."""
-    number: dict[int, int] = {initial: 0}
-    class_of = [initial]
-    reachable = bytearray(len(nodes))
-    targets: list[list[int]] = []
-    q = 0
-    while q < len(class_of):
-        budget.tick(every=8)
-        found: dict[int, None] = {}
-        visited: set[int] = set()
-        stack = [class_root[class_of[q]]]
-        while stack:
-            u = stack.pop()
-            if u < 0:
-                found.setdefault(-1 - u, None)
-            elif u not in visited:
-                visited.add(u)
-                reachable[u] = 1
-                _, lo, hi = nodes[u]
-                stack.append(hi)
-                stack.append(lo)
-        for c in found:
-            if c not in number:
-                number[c] = len(class_of)
-                class_of.append(c)
-        targets.append(sorted(number[c] for c in found))
-        q += 1
-
-    index: dict[int, int] = {}
-    var: list[int] = []
-    lo_out: list[int] = []
-    hi_out: list[int] = []
-
-    def ref(u: int) -> int:
-        return -1 - number[-1 - u] if u < 0 else index[u]
-
-    for k, (v, lo, hi) in enumerate(nodes):
-        if reachable[k]:
-            index[k] = len(var)
-            var.append(v)
-            lo_out.append(ref(lo))
-            hi_out.append(ref(hi))
-    roots = [ref(class_root[c]) for c in class_of]
-    return class_of, GuardDiagram(var, lo_out, hi_out, roots), targets
+    for q in range(n_classes):
+        paths = diagram.paths(q, len(alphabet))
+        edges.append(tuple(Edge(t, merge_cubes(paths[t])) for t in sorted(paths)))
+    return Dfa(alphabet, 0, accepting, tuple(edges), diagram)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import overload
 
 from common.msgs import AtomSpec, DfaEdge, DfaMsg, Header
 
@@ -84,6 +85,30 @@ class GuardDiagram:
             stack.append((hi[u], v, 1))
             stack.append((lo[u], v, 0))
         return out
+
+    def n_cubes(self) -> int:
+        """Cubes [count] that :meth:`paths` writes out over all states (one per path),
+        counted without writing them."""
+        count: list[int] = []
+        for lo, hi in zip(self.lo, self.hi, strict=True):
+            count.append((1 if lo < 0 else count[lo]) + (1 if hi < 0 else count[hi]))
+        return sum(1 if r < 0 else count[r] for r in self.roots)
+
+    def targets(self, q: StateId) -> list[StateId]:
+        """The distinct targets of the transitions out of q, in increasing order."""
+        var_lo, var_hi = self.lo, self.hi
+        found: set[StateId] = set()
+        visited: set[int] = set()
+        stack = [self.roots[q]]
+        while stack:
+            u = stack.pop()
+            if u < 0:
+                found.add(-1 - u)
+            elif u not in visited:
+                visited.add(u)
+                stack.append(var_hi[u])
+                stack.append(var_lo[u])
+        return sorted(found)
 
     def lazy_edges(self, q: StateId, targets: Iterable[StateId], n_atoms: int) -> tuple[Edge, ...]:
         """The edges out of q towards ``targets``, their cubes written out when read."""
@@ -170,6 +195,45 @@ class Edge:
         return f"Edge(target={self.target}, cubes={cubes})"
 
 
+class _DiagramEdges(Sequence[tuple[Edge, ...]]):
+    """``Dfa.edges`` of an automaton made from its diagram: the edges out of a state are
+    made on first access (their cubes on first read)."""
+
+    __slots__ = ("_diagram", "_n_atoms", "_out")
+
+    def __init__(self, diagram: GuardDiagram, n_atoms: int) -> None:
+        self._diagram = diagram
+        self._n_atoms = n_atoms
+        self._out: list[tuple[Edge, ...] | None] = [None] * len(diagram.roots)
+
+    def __len__(self) -> int:
+        return len(self._out)
+
+    @overload
+    def __getitem__(self, q: int) -> tuple[Edge, ...]: ...
+
+    @overload
+    def __getitem__(self, q: slice) -> tuple[tuple[Edge, ...], ...]: ...
+
+    def __getitem__(self, q: int | slice) -> tuple[Edge, ...] | tuple[tuple[Edge, ...], ...]:
+        if isinstance(q, slice):
+            return tuple(self[i] for i in range(len(self._out))[q])
+        q = range(len(self._out))[q]
+        out = self._out[q]
+        if out is None:
+            d = self._diagram
+            out = self._out[q] = d.lazy_edges(q, d.targets(q), self._n_atoms)
+        return out
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Sequence):
+            return NotImplemented
+        return len(self) == len(other) and all(a == b for a, b in zip(self, other, strict=True))
+
+    def __hash__(self) -> int:
+        return hash(tuple(self))
+
+
 @dataclass(frozen=True)
 class Dfa:
     """A complete deterministic automaton with symbolic guards.
@@ -184,7 +248,7 @@ class Dfa:
     atoms: tuple[str, ...]
     initial: StateId
     accepting: frozenset[StateId]
-    edges: tuple[tuple[Edge, ...], ...]
+    edges: Sequence[tuple[Edge, ...]]
     diagram: GuardDiagram | None = field(default=None, repr=False, compare=False)
     _index: dict[str, int] = field(init=False, repr=False, compare=False)
 
@@ -195,6 +259,8 @@ class Dfa:
             raise ValueError(f"initial state {self.initial} out of range")
         if self.diagram is not None and len(self.diagram.roots) != n:
             raise ValueError(f"{len(self.diagram.roots)} diagram roots for {n} states")
+        if isinstance(self.edges, _DiagramEdges):
+            return  # made from the diagram: in range by construction
         width = len(self.atoms)
         for q, out in enumerate(self.edges):
             for e in out:
@@ -202,6 +268,17 @@ class Dfa:
                     raise ValueError(f"edge {q} -> {e.target} out of range")
                 if e.is_written_out and any(len(c) != width for c in e.cubes):
                     raise ValueError(f"edge {q} -> {e.target}: cube length != number of atoms")
+
+    @classmethod
+    def from_diagram(
+        cls,
+        atoms: tuple[str, ...],
+        initial: StateId,
+        accepting: frozenset[StateId],
+        diagram: GuardDiagram,
+    ) -> Dfa:
+        """The automaton whose transitions are ``diagram``; its edges are made when read."""
+        return cls(atoms, initial, accepting, _DiagramEdges(diagram, len(atoms)), diagram)
 
     @property
     def n_states(self) -> int:
