@@ -341,7 +341,9 @@ for line in sys.stdin:
             if sum(times) > 0.2:
                 break
         out = {"cpu_s": times, "states": dfa.n_states}
-        if req["want_dfa"] and sum(len(e.cubes) for o in dfa.edges for e in o) <= 2_000_000:
+        n_cubes = (dfa.diagram.n_cubes() if dfa.diagram is not None
+                   else sum(len(e.cubes) for o in dfa.edges for e in o))
+        if req["want_dfa"] and n_cubes <= 2_000_000:
             out["dfa"] = {"atoms": list(dfa.atoms), "initial": dfa.initial,
                           "accepting": sorted(dfa.accepting),
                           "edges": [[(e.target, e.cubes) for e in o] for o in dfa.edges]}

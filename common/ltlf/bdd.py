@@ -55,7 +55,7 @@ class Bdd:
             self.lo.append(lo)
             self.hi.append(hi)
             self._unique[key] = u
-            if self.on_grow is not None and u % self.grow_step == 0:
+            if u % self.grow_step == 0 and self.on_grow is not None:
                 self.on_grow(u)
         return u
 
@@ -81,11 +81,14 @@ class Bdd:
         key = (u, w) if u < w else (w, u)
         r = self._and.get(key)
         if r is None:
-            vu, vw = self.var[u], self.var[w]
-            v = min(vu, vw)
-            u0, u1 = (self.lo[u], self.hi[u]) if vu == v else (u, u)
-            w0, w1 = (self.lo[w], self.hi[w]) if vw == v else (w, w)
-            r = self.mk(v, self.and_(u0, w0), self.and_(u1, w1))
+            var, lo, hi = self.var, self.lo, self.hi
+            vu, vw = var[u], var[w]
+            if vu == vw:
+                r = self.mk(vu, self.and_(lo[u], lo[w]), self.and_(hi[u], hi[w]))
+            elif vu < vw:
+                r = self.mk(vu, self.and_(lo[u], w), self.and_(hi[u], w))
+            else:
+                r = self.mk(vw, self.and_(u, lo[w]), self.and_(u, hi[w]))
             self._and[key] = r
         return r
 
@@ -99,11 +102,14 @@ class Bdd:
         key = (u, w) if u < w else (w, u)
         r = self._or.get(key)
         if r is None:
-            vu, vw = self.var[u], self.var[w]
-            v = min(vu, vw)
-            u0, u1 = (self.lo[u], self.hi[u]) if vu == v else (u, u)
-            w0, w1 = (self.lo[w], self.hi[w]) if vw == v else (w, w)
-            r = self.mk(v, self.or_(u0, w0), self.or_(u1, w1))
+            var, lo, hi = self.var, self.lo, self.hi
+            vu, vw = var[u], var[w]
+            if vu == vw:
+                r = self.mk(vu, self.or_(lo[u], lo[w]), self.or_(hi[u], hi[w]))
+            elif vu < vw:
+                r = self.mk(vu, self.or_(lo[u], w), self.or_(hi[u], w))
+            else:
+                r = self.mk(vw, self.or_(u, lo[w]), self.or_(u, hi[w]))
             self._or[key] = r
         return r
 
@@ -115,19 +121,30 @@ class Bdd:
             return h
         if g == h:
             return g
-        if g == TRUE and h == FALSE:
-            return f
         if g == TRUE:
-            return self.or_(f, h)
+            return f if h == FALSE else self.or_(f, h)
         if h == FALSE:
             return self.and_(f, g)
         key = (f, g, h)
         r = self._ite.get(key)
         if r is None:
-            v = min(self.var[f], self.var[g], self.var[h])
-            f0, f1 = self._cofactors(f, v)
-            g0, g1 = self._cofactors(g, v)
-            h0, h1 = self._cofactors(h, v)
+            var, lo, hi = self.var, self.lo, self.hi
+            vf, vg, vh = var[f], var[g], var[h]
+            v = vf if vf < vg else vg
+            if vh < v:
+                v = vh
+            if vf == v:
+                f0, f1 = lo[f], hi[f]
+            else:
+                f0 = f1 = f
+            if vg == v:
+                g0, g1 = lo[g], hi[g]
+            else:
+                g0 = g1 = g
+            if vh == v:
+                h0, h1 = lo[h], hi[h]
+            else:
+                h0 = h1 = h
             r = self.mk(v, self.ite(f0, g0, h0), self.ite(f1, g1, h1))
             self._ite[key] = r
         return r
@@ -161,11 +178,6 @@ class Bdd:
                     r = self.mk(vf, self.restrict(f0, c0), self.restrict(f1, c1))
             self._restrict[key] = r
         return r
-
-    def _cofactors(self, u: int, v: int) -> tuple[int, int]:
-        if self.var[u] == v:
-            return self.lo[u], self.hi[u]
-        return u, u
 
     def evaluate(self, u: int, true_vars: set[int] | frozenset[int]) -> bool:
         """Value of the function when exactly ``true_vars`` are true."""

@@ -55,6 +55,8 @@ import sys
 import time
 from collections.abc import Callable, Container, Sequence
 
+import numpy as np
+
 from common.ltlf.bdd import FALSE, TRUE, Bdd
 from common.ltlf.dfa import Cube, Dfa, Edge, GuardDiagram
 from common.ltlf.end_values import prune_by_end_values
@@ -425,6 +427,28 @@ class _AtomLayer:
                 self.hi.append(ref(b.hi[u]))
         self.roots = [ref(r) for r in roots]
 
+    def refine(
+        self, classes: list[int], tick: Callable[[], None]
+    ) -> tuple[list[int], list[int], list[tuple[int, int, int]]]:
+        """Moore refinement from the partition ``classes`` to the coarsest stable one:
+        (class of each state, numbered by first state; each state's signature; the
+        signature diagram, leaves ``-1 - class``)."""
+        if self.var and len(self.var) >= _VECTOR_MIN_NODES:
+            return self._refine_vectorised(classes, tick)
+        n_classes = len(set(classes))
+        while True:
+            sigs, _ = self.signatures(classes)
+            index: dict[tuple[int, int], int] = {}
+            classes = [
+                index.setdefault((c, g), len(index)) for c, g in zip(classes, sigs, strict=True)
+            ]
+            tick()
+            if len(index) == n_classes:
+                break
+            n_classes = len(index)
+        sigs, nodes = self.signatures(classes)
+        return classes, sigs, nodes
+
     def signatures(self, classes: Sequence[int]) -> tuple[list[int], list[tuple[int, int, int]]]:
         """Each state's transition function with targets replaced by their class: a
         reduced diagram, so equal functions are equal integers (leaves ``-1 - class``)."""
@@ -448,6 +472,69 @@ class _AtomLayer:
             lab.append(u)
         sigs = [lab[r] if r >= 0 else -1 - classes[-1 - r] for r in self.roots]
         return sigs, nodes
+
+    def _refine_vectorised(
+        self, classes_in: list[int], tick: Callable[[], None]
+    ) -> tuple[list[int], list[int], list[tuple[int, int, int]]]:
+        """:meth:`refine` with each round's relabelling done one atom level at a time on
+        arrays: in an ordered diagram a node's children test later atoms (or are
+        leaves), so the levels are processed from the last atom up, and the nodes of
+        one level are made unique by sorting their (lo, hi) labels."""
+        var = np.asarray(self.var, dtype=np.int64)
+        lo = np.asarray(self.lo, dtype=np.int64)
+        hi = np.asarray(self.hi, dtype=np.int64)
+        roots = np.asarray(self.roots, dtype=np.int64)
+        levels = [(int(v), np.flatnonzero(var == v)) for v in np.unique(var)[::-1]]
+        lo_node, lo_leaf, lo_is_node = np.maximum(lo, 0), np.maximum(-1 - lo, 0), lo >= 0
+        hi_node, hi_leaf, hi_is_node = np.maximum(hi, 0), np.maximum(-1 - hi, 0), hi >= 0
+        root_node, root_leaf = np.maximum(roots, 0), np.maximum(-1 - roots, 0)
+        classes = np.asarray(classes_in, dtype=np.int64)
+        n_classes = len(np.unique(classes))
+        lab = np.empty(len(var), dtype=np.int64)
+
+        def signatures(
+            classes: np.ndarray, keep: bool
+        ) -> tuple[np.ndarray, int, list[tuple[int, np.ndarray, np.ndarray]]]:
+            leaf = -1 - classes
+            made: list[tuple[int, np.ndarray, np.ndarray]] = []
+            n_made = 0
+            span = len(var) + len(classes) + 1
+            for v, idx in levels:
+                a = np.where(lo_is_node[idx], lab[lo_node[idx]], leaf[lo_leaf[idx]])
+                c = np.where(hi_is_node[idx], lab[hi_node[idx]], leaf[hi_leaf[idx]])
+                out = a.copy()
+                diff = np.flatnonzero(a != c)
+                if len(diff):
+                    key = (a[diff] + len(classes)) * span + (c[diff] + len(classes))
+                    uniq, inverse = np.unique(key, return_inverse=True)
+                    out[diff] = n_made + inverse.reshape(-1)
+                    n_made += len(uniq)
+                    if keep:
+                        made.append((v, uniq // span - len(classes), uniq % span - len(classes)))
+                lab[idx] = out
+            sigs = np.where(roots >= 0, lab[root_node], leaf[root_leaf])
+            return sigs, n_made, made
+
+        while True:
+            sigs, n_made, _ = signatures(classes, False)
+            key = classes * (n_made + len(classes) + 1) + (sigs + len(classes))
+            uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+            rank = np.empty(len(uniq), dtype=np.int64)
+            rank[np.argsort(first)] = np.arange(len(uniq))
+            classes = rank[inverse.reshape(-1)]
+            tick()
+            if len(uniq) == n_classes:
+                break
+            n_classes = len(uniq)
+        sigs, _, made = signatures(classes, True)
+        nodes: list[tuple[int, int, int]] = []
+        for v, a_lab, c_lab in made:
+            nodes.extend((v, a, c) for a, c in zip(a_lab.tolist(), c_lab.tolist(), strict=True))
+        return classes.tolist(), sigs.tolist(), nodes
+
+
+#: Atom-layer nodes [count] from which Moore refinement runs on arrays.
+_VECTOR_MIN_NODES = 4096
 
 
 def merge_cubes(cubes: Sequence[Cube], limit: int = 64) -> tuple[Cube, ...]:
@@ -556,19 +643,8 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
         i += 1
 
     layer = _AtomLayer(prog, roots, leaf_state)
-    # Moore refinement.
-    classes = [1 if acc else 0 for acc in final]
-    n_classes = len(set(classes))
-    while True:
-        sigs, _ = layer.signatures(classes)
-        index: dict[tuple[int, int], int] = {}
-        classes = [index.setdefault((classes[s], sigs[s]), len(index)) for s in range(len(roots))]
-        budget.tick()
-        if len(index) == n_classes:
-            break
-        n_classes = len(index)
-
-    sigs, nodes = layer.signatures(classes)
+    classes, sigs, nodes = layer.refine([1 if acc else 0 for acc in final], budget.tick)
+    n_classes = max(classes) + 1
     representative: dict[int, int] = {}
     for s, c in enumerate(classes):
         representative.setdefault(c, s)

@@ -187,3 +187,19 @@ def test_msg_with_bad_cubes_is_rejected() -> None:
                 update={"edges": (msg.edges[0].model_copy(update={"cubes": ((1, 0),)}),)}
             )
         )
+
+
+@given(formulas(n_atoms=4, max_leaves=9))
+@settings(max_examples=200, deadline=None, derandomize=True)
+def test_refinement_on_arrays_gives_the_same_automaton(f: Formula) -> None:
+    from common.ltlf import compiler
+
+    plain = compile_ltlf(f)
+    old = compiler._VECTOR_MIN_NODES
+    compiler._VECTOR_MIN_NODES = 0
+    try:
+        vectorised = compile_ltlf(f)
+    finally:
+        compiler._VECTOR_MIN_NODES = old
+    assert vectorised == plain
+    assert_minimal_and_complete(vectorised)
