@@ -506,8 +506,8 @@ class _AtomLayer:
                 diff = np.flatnonzero(a != c)
                 if len(diff):
                     key = (a[diff] + len(classes)) * span + (c[diff] + len(classes))
-                    uniq, inverse = np.unique(key, return_inverse=True)
-                    out[diff] = n_made + inverse.reshape(-1)
+                    uniq, _, inverse = _unique(key)
+                    out[diff] = n_made + inverse
                     n_made += len(uniq)
                     if keep:
                         made.append((v, uniq // span - len(classes), uniq % span - len(classes)))
@@ -518,10 +518,10 @@ class _AtomLayer:
         while True:
             sigs, n_made, _ = signatures(classes, False)
             key = classes * (n_made + len(classes) + 1) + (sigs + len(classes))
-            uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+            uniq, first, inverse = _unique(key)
             rank = np.empty(len(uniq), dtype=np.int64)
             rank[np.argsort(first)] = np.arange(len(uniq))
-            classes = rank[inverse.reshape(-1)]
+            classes = rank[inverse]
             tick()
             if len(uniq) == n_classes:
                 break
@@ -531,6 +531,20 @@ class _AtomLayer:
         for v, a_lab, c_lab in made:
             nodes.extend((v, a, c) for a, c in zip(a_lab.tolist(), c_lab.tolist(), strict=True))
         return classes.tolist(), sigs.tolist(), nodes
+
+
+def _unique(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The distinct values of ``key`` in increasing order, the index of each one's first
+    occurrence, and each element's position among them (``np.unique`` without its
+    first-call import of ``numpy.ma``)."""
+    order = np.argsort(key, kind="stable")
+    ordered = key[order]
+    new = np.empty(len(key), dtype=bool)
+    new[:1] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=new[1:])
+    inverse = np.empty(len(key), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return ordered[new], order[new], inverse
 
 
 #: Atom-layer nodes [count] from which Moore refinement runs on arrays.
