@@ -246,15 +246,9 @@ class _Progression:
         if isinstance(f, Not):  # NNF: the operand is an atom
             return b.neg(value(f.operand))
         if isinstance(f, And):
-            r = TRUE
-            for g in f.operands:
-                r = b.and_(r, value(g))
-            return r
+            return _balanced(b.and_, [value(g) for g in f.operands])
         if isinstance(f, Or):
-            r = FALSE
-            for g in f.operands:
-                r = b.or_(r, value(g))
-            return r
+            return _balanced(b.or_, [value(g) for g in f.operands])
         if isinstance(f, Next):
             return self.obligation(True, f.operand)
         if isinstance(f, WeakNext):
@@ -365,6 +359,11 @@ class _Progression:
             u = b.lo[u] if strong else b.hi[u]
         return u == TRUE
 
+    def cut_nodes(self) -> set[int]:
+        """Every node :meth:`cut` has walked: the atom layers of the explored states and
+        the residuals below them."""
+        return self._cut_seen
+
     def cut(self, root: int) -> list[int]:
         """The residuals below the atom layer of ``root`` not found by an earlier call, in
         depth-first (false-first) order: each atom-layer node is walked once in all."""
@@ -388,6 +387,17 @@ class _Progression:
         return list(found)
 
 
+def _balanced(op: Callable[[int, int], int], parts: list[int]) -> int:
+    """``parts[0] op parts[1] op ...`` combined pairwise, as a balanced tree: the
+    intermediate diagrams of a long conjunction stay smaller than in a left fold."""
+    while len(parts) > 1:
+        paired = [op(parts[k], parts[k + 1]) for k in range(0, len(parts) - 1, 2)]
+        if len(parts) % 2:
+            paired.append(parts[-1])
+        parts = paired
+    return parts[0]
+
+
 class _AtomLayer:
     """The atom layers of all states' unfoldings as one DAG, children before parents.
 
@@ -397,34 +407,18 @@ class _AtomLayer:
 
     def __init__(self, prog: _Progression, roots: Sequence[int], leaf_state: dict[int, int]):
         b, n = prog.bdd, prog.n_atoms
-        index: dict[int, int] = {}
-        self.var: list[int] = []
-        self.lo: list[int] = []
-        self.hi: list[int] = []
+        var, lo, hi = b.var, b.lo, b.hi
+        # A BDD node is made after its children, so node order is a topological order.
+        inner = sorted(u for u in prog.cut_nodes() if u > TRUE and var[u] < n)
+        index = {u: k for k, u in enumerate(inner)}
 
         def ref(u: int) -> int:
-            if u <= TRUE or b.var[u] >= n:
-                return -1 - leaf_state[u]
-            return index[u]
+            k = index.get(u)
+            return -1 - leaf_state[u] if k is None else k
 
-        for root in roots:
-            stack = [root]
-            while stack:
-                u = stack[-1]
-                if u in index or u <= TRUE or b.var[u] >= n:
-                    stack.pop()
-                    continue
-                pending = [
-                    w for w in (b.hi[u], b.lo[u]) if w > TRUE and b.var[w] < n and w not in index
-                ]
-                if pending:
-                    stack.extend(pending)
-                    continue
-                stack.pop()
-                index[u] = len(self.var)
-                self.var.append(b.var[u])
-                self.lo.append(ref(b.lo[u]))
-                self.hi.append(ref(b.hi[u]))
+        self.var: list[int] = [var[u] for u in inner]
+        self.lo: list[int] = [ref(lo[u]) for u in inner]
+        self.hi: list[int] = [ref(hi[u]) for u in inner]
         self.roots = [ref(r) for r in roots]
 
     def refine(
