@@ -233,6 +233,9 @@ class _DiagramEdges(Sequence[tuple[Edge, ...]]):
     def __hash__(self) -> int:
         return hash(tuple(self))
 
+    def __repr__(self) -> str:
+        return f"<edges of {len(self._out)} states, made from the diagram when read>"
+
 
 @dataclass(frozen=True)
 class Dfa:
