@@ -31,7 +31,10 @@ De Giacomo & Vardi 2013) carried out symbolically on BDDs:
    then explores n + 1 states instead of 2^n.
 6. Moore partition refinement minimises the automaton; the signature of a state is its
    transition function with successors replaced by their classes, kept as a reduced
-   multi-terminal decision diagram over the atoms, so equal signatures are equal keys.
+   multi-terminal decision diagram over the atoms, so equal signatures are equal keys
+   (for large automata each round relabels the diagram one atom level at a time on
+   arrays). The minimal automaton's states are the classes, numbered by their first
+   explored state.
 
 Transitions are never enumerated over 2^|AP|: the automaton keeps the reduced diagram
 of its classes' signatures as its transitions (:class:`common.ltlf.dfa.GuardDiagram`),
