@@ -12,7 +12,10 @@ last one a tool finishes is the largest instance of a scaling series.
   and the worker under the same address-space limit; a dead or silent worker counts as
   a failure and is restarted.
 - MONA compiles LTLf2DFA's MONA program of the same parsed formula (the translation is
-  not timed); its CPU time is the child's rusage, under ``RLIMIT_CPU``/``RLIMIT_AS``.
+  not timed); its CPU time is the child's rusage, under ``RLIMIT_CPU``/``RLIMIT_AS``, of
+  ``mona -q -u -n`` (the minimal automaton, not analysed, not printed: ours is timed to
+  an automaton whose guards are written out only when read). A second, untimed run with
+  ``-w`` prints the automaton for the oracle; its CPU time is reported as well.
 - Oracle: where both finish, the two minimal automata must be isomorphic (same
   acceptance of every trace, the empty one included, and equal state counts, MONA's
   pre-initial state not counted): exactly with BDDs of the guards, or on random symbols
@@ -425,38 +428,51 @@ class OursWorker:
 
 
 def run_mona(program: str, timeout_s: float, memory_bytes: int, repeat: int) -> dict[str, Any]:
-    """MONA's CPU times [s] (children's rusage), its automaton, or why it stopped."""
+    """MONA's CPU times [s] (children's rusage) of compiling the program to its minimal
+    automaton (``-n``: no analysis, nothing printed), the CPU time [s] of the run that
+    also prints the automaton (``-w``, for the oracle), its output, or why it stopped.
+
+    Ours is timed to a :class:`~common.ltlf.dfa.Dfa` whose guards stay a diagram until
+    read, so MONA's compile-only time is the comparable one; printing every transition
+    takes MONA longer than compiling for the automata with many edges."""
     mona = shutil.which("mona")
     if mona is None:
         return {"error": "not installed"}
+
+    def once(flags: list[str], path: Path) -> tuple[float, subprocess.CompletedProcess[str]]:
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        done = subprocess.run(
+            [mona, *flags, str(path)],
+            capture_output=True,
+            text=True,
+            timeout=timeout_s * 2 + 10.0,
+            preexec_fn=_limits(memory_bytes, timeout_s),
+            check=False,
+        )
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime), done
+
     times: list[float] = []
-    out = ""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "f.mona"
         path.write_text(program, encoding="utf-8")
-        while len(times) < repeat:
-            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            try:
-                done = subprocess.run(
-                    [mona, "-q", "-u", "-w", str(path)],
-                    capture_output=True,
-                    text=True,
-                    timeout=timeout_s * 2 + 10.0,
-                    preexec_fn=_limits(memory_bytes, timeout_s),
-                    check=False,
-                )
-            except subprocess.TimeoutExpired:
-                return {"error": "timeout"}
-            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-            if done.returncode != 0 or "Automaton has" not in done.stdout:
-                why = "timeout" if cpu >= timeout_s else f"failed (exit {done.returncode})"
-                return {"error": why}
-            times.append(cpu)
-            out = done.stdout
-            if sum(times) > 0.2:
-                break
-    return {"cpu_s": times, "output": out}
+        try:
+            while len(times) < repeat:
+                cpu, done = once(["-q", "-u", "-n"], path)
+                if done.returncode != 0:
+                    why = "timeout" if cpu >= timeout_s else f"failed (exit {done.returncode})"
+                    return {"error": why}
+                times.append(cpu)
+                if sum(times) > 0.2:
+                    break
+        except subprocess.TimeoutExpired:
+            return {"error": "timeout"}
+        try:
+            printing_s, done = once(["-q", "-u", "-w"], path)
+        except subprocess.TimeoutExpired:
+            return {"cpu_s": times, "printing_s": None, "output": None}
+    printed = done.returncode == 0 and "Automaton has" in done.stdout
+    return {"cpu_s": times, "printing_s": printing_s, "output": done.stdout if printed else None}
 
 
 # -- the run ---------------------------------------------------------------------------
@@ -507,8 +523,10 @@ def measure(item: FormulaFile, worker: OursWorker, timeout_s: float, memory_byte
             row.mona_error = m["error"]
         else:
             row.mona_s = _median(m["cpu_s"])
-            theirs = parse_mona_output(m["output"])
-            row.mona_states = theirs.n_states
+            row.extra["mona_printing_s"] = m["printing_s"]
+            if m["output"] is not None:
+                theirs = parse_mona_output(m["output"])
+                row.mona_states = theirs.n_states
     o = worker.run(item, repeat=3, want_dfa=theirs is not None)
     if "error" in o:
         row.ours_error = o["error"]
@@ -540,6 +558,12 @@ def family_summary(rows: list[Row], timeout_s: float) -> dict[str, Any]:
         "mona_median_s": _median(mona),
         "ours_p95_s": _p95(ours),
         "mona_p95_s": _p95(mona),
+        "mona_printing_median_s": _median(
+            [
+                r.extra.get("mona_printing_s") or timeout_s if r.mona_s is not None else timeout_s
+                for r in rows
+            ]
+        ),
         "mona_only": [r.name for r in rows if r.mona_s is not None and r.ours_s is None],
         "ours_only": sum(r.ours_s is not None and r.mona_s is None for r in rows),
         "equal": sum(r.oracle.startswith("equal") for r in rows),

@@ -109,6 +109,8 @@ def test_datasets_bench_agrees_with_mona(tmp_path: Path) -> None:
     for row in rows.values():
         assert row["oracle"] == "equal (exact)", row
         assert row["ours_states"] == row["mona_states"]
+        # MONA timed compiling only; the printing run (for the oracle) reported apart.
+        assert row["mona_s"] > 0 and row["extra"]["mona_printing_s"] > 0
     assert rows["uright04"]["ours_states"] == 5
     assert rows["gfand03"]["ours_states"] == 5
     text = ltlf_datasets.render(result["summaries"], 20.0)
