@@ -370,8 +370,9 @@ class _Progression:
     def cut(self, root: int) -> list[int]:
         """The residuals below the atom layer of ``root`` not found by an earlier call, in
         depth-first (false-first) order: each atom-layer node is walked once in all."""
-        b, n, seen = self.bdd, self.n_atoms, self._cut_seen
-        found: dict[int, None] = {}
+        n, seen = self.n_atoms, self._cut_seen
+        var, lo, hi = self.bdd.var, self.bdd.lo, self.bdd.hi
+        found: list[int] = []
         stack = [root]
         walked = 0
         while stack:
@@ -382,12 +383,32 @@ class _Progression:
             walked += 1
             if walked % 4096 == 0:
                 self.budget.check()
-            if u <= TRUE or b.var[u] >= n:
-                found.setdefault(u, None)
+            if u <= TRUE or var[u] >= n:
+                found.append(u)
             else:
-                stack.append(b.hi[u])
-                stack.append(b.lo[u])
-        return list(found)
+                stack.append(hi[u])
+                stack.append(lo[u])
+        return found
+        seen.add(root)
+        stack = [root]
+        walked = 0
+        while stack:
+            u = stack.pop()
+            walked += 1
+            if walked % 4096 == 0:
+                self.budget.check()
+            if u <= TRUE or var[u] >= n:
+                found.append(u)
+                continue
+            w = hi[u]
+            if w not in seen:
+                seen.add(w)
+                stack.append(w)
+            w = lo[u]
+            if w not in seen:
+                seen.add(w)
+                stack.append(w)
+        return found
 
 
 def _balanced(op: Callable[[int, int], int], parts: list[int]) -> int:
@@ -413,6 +434,9 @@ class _AtomLayer:
         var, lo, hi = b.var, b.lo, b.hi
         # A BDD node is made after its children, so node order is a topological order.
         inner = sorted(u for u in prog.cut_nodes() if u > TRUE and var[u] < n)
+        if len(inner) >= _VECTOR_MIN_NODES:
+            self._translate_vectorised(prog, inner, roots, leaf_state)
+            return
         index = {u: k for k, u in enumerate(inner)}
 
         def ref(u: int) -> int:
@@ -423,6 +447,27 @@ class _AtomLayer:
         self.lo: list[int] = [ref(lo[u]) for u in inner]
         self.hi: list[int] = [ref(hi[u]) for u in inner]
         self.roots = [ref(r) for r in roots]
+
+    def _translate_vectorised(
+        self,
+        prog: _Progression,
+        inner: list[int],
+        roots: Sequence[int],
+        leaf_state: dict[int, int],
+    ) -> None:
+        """:meth:`__init__`'s renumbering on arrays: BDD node -> layer index, or
+        ``-1 - state`` for a leaf."""
+        b = prog.bdd
+        nodes = np.asarray(inner, dtype=np.int64)
+        ref = np.zeros(len(b), dtype=np.int64)
+        leaves = np.fromiter(leaf_state.keys(), dtype=np.int64, count=len(leaf_state))
+        states = np.fromiter(leaf_state.values(), dtype=np.int64, count=len(leaf_state))
+        ref[leaves] = -1 - states
+        ref[nodes] = np.arange(len(nodes), dtype=np.int64)
+        self.var = np.asarray(b.var, dtype=np.int64)[nodes].tolist()
+        self.lo = ref[np.asarray(b.lo, dtype=np.int64)[nodes]].tolist()
+        self.hi = ref[np.asarray(b.hi, dtype=np.int64)[nodes]].tolist()
+        self.roots = ref[np.asarray(roots, dtype=np.int64)].tolist()
 
     def refine(
         self, classes: list[int], tick: Callable[[], None]
