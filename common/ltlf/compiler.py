@@ -526,12 +526,12 @@ class _AtomLayer:
         lo = np.asarray(self.lo, dtype=np.int64)
         hi = np.asarray(self.hi, dtype=np.int64)
         roots = np.asarray(self.roots, dtype=np.int64)
-        levels = [(int(v), np.flatnonzero(var == v)) for v in np.unique(var)[::-1]]
+        levels = [(v, np.flatnonzero(var == v)) for v in sorted(set(self.var), reverse=True)]
         lo_node, lo_leaf, lo_is_node = np.maximum(lo, 0), np.maximum(-1 - lo, 0), lo >= 0
         hi_node, hi_leaf, hi_is_node = np.maximum(hi, 0), np.maximum(-1 - hi, 0), hi >= 0
         root_node, root_leaf = np.maximum(roots, 0), np.maximum(-1 - roots, 0)
         classes = np.asarray(classes_in, dtype=np.int64)
-        n_classes = len(np.unique(classes))
+        n_classes = len(set(classes_in))
         lab = np.empty(len(var), dtype=np.int64)
 
         def signatures(
@@ -578,7 +578,7 @@ class _AtomLayer:
 def _unique(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The distinct values of ``key`` in increasing order, the index of each one's first
     occurrence, and each element's position among them (``np.unique`` without its
-    first-call import of ``numpy.ma``)."""
+    first-call import of ``numpy.ma``, 36 ms)."""
     order = np.argsort(key, kind="stable")
     ordered = key[order]
     new = np.empty(len(key), dtype=bool)
