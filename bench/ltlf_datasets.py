@@ -205,12 +205,14 @@ def same_language(
     atoms: list[str] = ours["atoms"]
     index = {a: i for i, a in enumerate(atoms)}
     order = [index.get(v, len(atoms) + k) for k, v in enumerate(theirs.variables)]
-    edges: list[list[tuple[int, list[list[int]]]]] = ours["edges"]
+    # Our automaton as edges with cubes, or (too many cubes to ship) as its diagram.
+    edges: list[list[tuple[int, list[list[int]]]]] = ours.get("edges") or []
+    diagram: dict[str, list[int]] | None = ours.get("diagram")
     accepting = set(ours["accepting"])
     deadline = time.monotonic() + budget_s
     n_cubes = sum(len(c) for out in edges for _, c in out)
     n_cubes += sum(len(out) for out in theirs.transitions.values())
-    exact = n_cubes <= EXACT_MAX_CUBES
+    exact = diagram is None and n_cubes <= EXACT_MAX_CUBES
 
     def trie(paths: list[tuple[str, int]]) -> Any:
         # Paths of a decision diagram (disjoint, in one variable order): stepping a
@@ -248,10 +250,34 @@ def same_language(
         return walk(theirs_trie[q], s, order)
 
     def step_ours(p: int, s: int) -> int:
-        return walk(ours_trie[p], s, our_positions)
+        if diagram is None:
+            return walk(ours_trie[p], s, our_positions)
+        u = diagram["roots"][p]
+        var, lo, hi = diagram["var"], diagram["lo"], diagram["hi"]
+        while u >= 0:
+            u = hi[u] if s >> var[u] & 1 else lo[u]
+        return -1 - u
 
     def first_symbol(cube: list[int]) -> int:
         return sum(1 << i for i, v in enumerate(cube) if v == 1)
+
+    def targets_with_a_symbol(p: int) -> list[tuple[int, int]]:
+        """Each target of our state p with one symbol that leads there."""
+        if diagram is None:
+            return [(t, first_symbol(cubes[0])) for t, cubes in edges[p]]
+        var, lo, hi = diagram["var"], diagram["lo"], diagram["hi"]
+        found: dict[int, int] = {}
+        visited: set[int] = set()
+        stack = [(diagram["roots"][p], 0)]
+        while stack:
+            u, s = stack.pop()
+            if u < 0:
+                found.setdefault(-1 - u, s)
+            elif u not in visited:
+                visited.add(u)
+                stack.append((hi[u], s | 1 << var[u]))
+                stack.append((lo[u], s))
+        return list(found.items())
 
     phi = {ours["initial"]: theirs.initial}
     queue = deque([ours["initial"]])
@@ -262,8 +288,8 @@ def same_language(
             return ""
         if time.monotonic() > deadline:
             return None
-        for t, cubes in edges[p]:
-            u = step_theirs(q, first_symbol(cubes[0]))
+        for t, symbol in targets_with_a_symbol(p):
+            u = step_theirs(q, symbol)
             if t not in phi:
                 phi[t] = u
                 queue.append(t)
@@ -346,10 +372,15 @@ for line in sys.stdin:
         out = {"cpu_s": times, "states": dfa.n_states}
         n_cubes = (dfa.diagram.n_cubes() if dfa.diagram is not None
                    else sum(len(e.cubes) for o in dfa.edges for e in o))
-        if req["want_dfa"] and n_cubes <= 2_000_000:
+        if req["want_dfa"]:
             out["dfa"] = {"atoms": list(dfa.atoms), "initial": dfa.initial,
-                          "accepting": sorted(dfa.accepting),
-                          "edges": [[(e.target, e.cubes) for e in o] for o in dfa.edges]}
+                          "accepting": sorted(dfa.accepting)}
+            if n_cubes <= 2_000_000 or dfa.diagram is None:
+                out["dfa"]["edges"] = [[(e.target, e.cubes) for e in o] for o in dfa.edges]
+            else:
+                d = dfa.diagram
+                out["dfa"]["diagram"] = {"var": list(d.var), "lo": list(d.lo),
+                                         "hi": list(d.hi), "roots": list(d.roots)}
     except Exception as exc:
         out = {"error": type(exc).__name__, "detail": str(exc).splitlines()[0][:200]}
     print(json.dumps(out), flush=True)

@@ -146,3 +146,19 @@ def test_same_language_rejects_a_wrong_automaton() -> None:
     assert ltlf_datasets.same_language(as_json(good), mona, 10.0) == ""
     strict = compile_ltlf("F(a & X F b)")
     assert ltlf_datasets.same_language(as_json(strict), mona, 10.0) == "exact"
+
+    def as_diagram(dfa: object) -> dict[str, object]:
+        from common.ltlf.dfa import Dfa
+
+        assert isinstance(dfa, Dfa) and dfa.diagram is not None
+        d = dfa.diagram
+        return {
+            "atoms": list(dfa.atoms),
+            "initial": dfa.initial,
+            "accepting": sorted(dfa.accepting),
+            "diagram": {k: list(getattr(d, k)) for k in ("var", "lo", "hi", "roots")},
+        }
+
+    # Automata too large to ship as cubes are shipped as their diagram (sampled check).
+    assert ltlf_datasets.same_language(as_diagram(good), mona, 10.0) == ""
+    assert ltlf_datasets.same_language(as_diagram(strict), mona, 10.0) == "sampled"
