@@ -672,11 +672,13 @@ def compile_ltlf(
 
 def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit: int) -> Dfa:
     prog = _Progression(alphabet, budget)
-    g = prune_by_end_values(nnf(f), alphabet)
+    g = prune_by_end_values(nnf(f), alphabet, on_grow=budget.check)
+    budget.check()
     prog.declare_obligations(g)
     # BDD operations recurse once per variable level.
     sys.setrecursionlimit(max(base_limit, 3 * (len(alphabet) + len(prog._obligations)) + 1000))
     prog.build_constraint()
+    budget.check()
     # State 0 is the formula itself; the others are residuals, keyed by u ∧ C.
     roots: list[int] = [prog.unfold(g)]
     final: list[bool] = [holds_on_empty(f)]
@@ -698,8 +700,11 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
             leaf_state[u] = s
         i += 1
 
+    budget.check()
     layer = _AtomLayer(prog, roots, leaf_state)
-    classes, sigs, nodes = layer.refine([1 if acc else 0 for acc in final], budget.tick)
+    budget.check()
+    # Every round checks the bounds: a round of a large automaton takes long.
+    classes, sigs, nodes = layer.refine([1 if acc else 0 for acc in final], budget.check)
     n_classes = max(classes) + 1
     representative: dict[int, int] = {}
     for s, c in enumerate(classes):

@@ -50,10 +50,14 @@ _TRUE_F = TrueF()
 _FALSE_F = FalseF()
 
 
-def prune_by_end_values(f: Formula, atoms: Sequence[str]) -> Formula:
+def prune_by_end_values(
+    f: Formula, atoms: Sequence[str], on_grow: Callable[[int], None] | None = None
+) -> Formula:
     """``f`` (in negation normal form) with the rules of the module docstring applied
-    bottom-up; subformulas that no rule changes are kept as they are (same objects)."""
-    pruner = _Pruner(atoms)
+    bottom-up; subformulas that no rule changes are kept as they are (same objects).
+    ``on_grow`` is the end values' :class:`~common.ltlf.bdd.Bdd` hook (a caller's
+    bounds)."""
+    pruner = _Pruner(atoms, on_grow)
     return postorder(f, _children, pruner.build)[0]
 
 
@@ -62,8 +66,8 @@ def _children(f: Formula) -> Sequence[Formula]:
 
 
 class _Pruner:
-    def __init__(self, atoms: Sequence[str]) -> None:
-        self.bdd = Bdd()
+    def __init__(self, atoms: Sequence[str], on_grow: Callable[[int], None] | None) -> None:
+        self.bdd = Bdd(on_grow=on_grow, grow_step=1 << 12)
         self.var = {a: i for i, a in enumerate(atoms)}
 
     def build(self, f: Formula, value: Callable[[Formula], _Result]) -> _Result:
