@@ -717,7 +717,10 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
         [sigs[representative[c]] for c in range(n_classes)],
     )
     accepting = frozenset(c for c in range(n_classes) if final[representative[c]])
-    if n_classes > MERGE_MAX_STATES or diagram.n_cubes() > MERGE_MAX_CUBES:
+    n_cubes = diagram.n_cubes()
+    if n_cubes > budget.limits.max_cubes:
+        raise budget.refuse(f"{n_cubes} guard cubes, limit {budget.limits.max_cubes}")
+    if n_classes > MERGE_MAX_STATES or n_cubes > MERGE_MAX_CUBES:
         return Dfa.from_diagram(alphabet, 0, accepting, diagram)
     edges: list[tuple[Edge, ...]] = []
     for q in range(n_classes):

@@ -19,6 +19,10 @@ class CompileLimits(BaseModel):
     max_states: int = Field(default=200_000, ge=1)
     #: Growth of the process's resident memory [MiB] during one compilation.
     max_memory_mb: float = Field(default=4096.0, gt=0.0)
+    #: Guard cubes [count] of the automaton once written out (what a ``DfaMsg``
+    #: carries). The compiler keeps guards as a diagram and counts its cubes without
+    #: writing them, so a consumer that writes them out stays bounded too.
+    max_cubes: int = Field(default=10**12, ge=1)
 
 
 class MissionParams(BaseModel):
@@ -46,5 +50,5 @@ class MissionParams(BaseModel):
     #: Bounds of compiling a mission formula: a mission beyond them is rejected, so the
     #: mission service never blocks its event loop for long or runs out of memory.
     compile_limits: CompileLimits = CompileLimits(
-        max_seconds=2.0, max_states=20_000, max_memory_mb=512.0
+        max_seconds=2.0, max_states=20_000, max_memory_mb=512.0, max_cubes=200_000
     )

@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from common.ltlf.compiler import compile_ltlf
+from common.ltlf.compiler import FormulaTooLarge, compile_ltlf
 from common.ltlf.dfa import accepts, dfa_from_msg, dfa_to_msg, step
 from common.ltlf.params import CompileLimits
 from common.ltlf.parser import parse
@@ -71,3 +71,15 @@ def test_gfand_equals_the_oracle() -> None:
     from tests.common.ltlf.test_oracle import check_against_oracle
 
     check_against_oracle(parse(gfand(7)))
+
+
+def test_guard_cubes_are_bounded_without_writing_them() -> None:
+    # GFand n=12: 2049 states; 3^11 edges of one cube each among the 2048 non-sink
+    # states, each of which also has one edge to the sink (p1 false), and the sink's
+    # loop.
+    n_cubes = 3**11 + 2**11 + 1
+    with pytest.raises(FormulaTooLarge, match=rf"{n_cubes} guard cubes, limit 100000"):
+        compile_ltlf(gfand(12), limits=CompileLimits(max_cubes=100_000))
+    dfa = compile_ltlf(gfand(12), limits=CompileLimits(max_cubes=n_cubes))
+    assert dfa.diagram is not None and dfa.diagram.n_cubes() == n_cubes
+    assert sum(len(e.cubes) for out in dfa.edges for e in out) == n_cubes
