@@ -31,10 +31,18 @@ De Giacomo & Vardi 2013) carried out symbolically on BDDs:
    then explores n + 1 states instead of 2^n.
 6. Moore partition refinement minimises the automaton; the signature of a state is its
    transition function with successors replaced by their classes, kept as a reduced
-   multi-terminal decision diagram over the atoms, so equal signatures are equal keys.
+   multi-terminal decision diagram over the atoms, so equal signatures are equal keys
+   (for large automata each round relabels the diagram one atom level at a time on
+   arrays). The minimal automaton's states are the classes, numbered by their first
+   explored state.
 
-Transitions are never enumerated over 2^|AP|: the guards come out of the diagrams as
-disjoint cubes.
+Transitions are never enumerated over 2^|AP|: the automaton keeps the reduced diagram
+of its classes' signatures as its transitions (:class:`common.ltlf.dfa.GuardDiagram`),
+and the guards come out of it as disjoint cubes when they are read.
+
+Before unfolding, the NNF is simplified by its values at the last step
+(:mod:`common.ltlf.end_values`: ``G F X p`` is false, ``F WX p`` true), so that states
+only minimisation could tell from the sink are not explored.
 
 Nothing recurses on the depth of the formula (the BDD operations recurse on variable
 levels only), and every compilation runs within :class:`common.ltlf.params.CompileLimits`
@@ -48,11 +56,13 @@ import os
 import resource
 import sys
 import time
-from collections import deque
 from collections.abc import Callable, Container, Sequence
 
+import numpy as np
+
 from common.ltlf.bdd import FALSE, TRUE, Bdd
-from common.ltlf.dfa import Cube, Dfa, Edge
+from common.ltlf.dfa import Cube, Dfa, Edge, GuardDiagram
+from common.ltlf.end_values import prune_by_end_values
 from common.ltlf.params import CompileLimits
 from common.ltlf.parser import parse
 from common.ltlf.semantics import holds_on_empty, nnf, postorder
@@ -76,8 +86,11 @@ from common.ltlf.syntax import (
 
 #: BDD nodes [count] beyond which no more entailment clauses are added to C.
 CONSTRAINT_MAX_NODES = 200_000
-#: Automata with at most this many states get merged guards (:func:`merge_cubes`).
+#: Automata with at most this many states and guard cubes [count] get their guards
+#: written out and merged at once (:func:`merge_cubes`): mission automata, read by
+#: people; larger ones keep the diagram's path cubes, written out when read.
 MERGE_MAX_STATES = 64
+MERGE_MAX_CUBES = 512
 
 
 class FormulaTooLarge(ValueError):
@@ -236,15 +249,9 @@ class _Progression:
         if isinstance(f, Not):  # NNF: the operand is an atom
             return b.neg(value(f.operand))
         if isinstance(f, And):
-            r = TRUE
-            for g in f.operands:
-                r = b.and_(r, value(g))
-            return r
+            return _balanced(b.and_, [value(g) for g in f.operands])
         if isinstance(f, Or):
-            r = FALSE
-            for g in f.operands:
-                r = b.or_(r, value(g))
-            return r
+            return _balanced(b.or_, [value(g) for g in f.operands])
         if isinstance(f, Next):
             return self.obligation(True, f.operand)
         if isinstance(f, WeakNext):
@@ -355,11 +362,17 @@ class _Progression:
             u = b.lo[u] if strong else b.hi[u]
         return u == TRUE
 
+    def cut_nodes(self) -> set[int]:
+        """Every node :meth:`cut` has walked: the atom layers of the explored states and
+        the residuals below them."""
+        return self._cut_seen
+
     def cut(self, root: int) -> list[int]:
         """The residuals below the atom layer of ``root`` not found by an earlier call, in
         depth-first (false-first) order: each atom-layer node is walked once in all."""
-        b, n, seen = self.bdd, self.n_atoms, self._cut_seen
-        found: dict[int, None] = {}
+        n, seen = self.n_atoms, self._cut_seen
+        var, lo, hi = self.bdd.var, self.bdd.lo, self.bdd.hi
+        found: list[int] = []
         stack = [root]
         walked = 0
         while stack:
@@ -370,12 +383,43 @@ class _Progression:
             walked += 1
             if walked % 4096 == 0:
                 self.budget.check()
-            if u <= TRUE or b.var[u] >= n:
-                found.setdefault(u, None)
+            if u <= TRUE or var[u] >= n:
+                found.append(u)
             else:
-                stack.append(b.hi[u])
-                stack.append(b.lo[u])
-        return list(found)
+                stack.append(hi[u])
+                stack.append(lo[u])
+        return found
+        seen.add(root)
+        stack = [root]
+        walked = 0
+        while stack:
+            u = stack.pop()
+            walked += 1
+            if walked % 4096 == 0:
+                self.budget.check()
+            if u <= TRUE or var[u] >= n:
+                found.append(u)
+                continue
+            w = hi[u]
+            if w not in seen:
+                seen.add(w)
+                stack.append(w)
+            w = lo[u]
+            if w not in seen:
+                seen.add(w)
+                stack.append(w)
+        return found
+
+
+def _balanced(op: Callable[[int, int], int], parts: list[int]) -> int:
+    """``parts[0] op parts[1] op ...`` combined pairwise, as a balanced tree: the
+    intermediate diagrams of a long conjunction stay smaller than in a left fold."""
+    while len(parts) > 1:
+        paired = [op(parts[k], parts[k + 1]) for k in range(0, len(parts) - 1, 2)]
+        if len(parts) % 2:
+            paired.append(parts[-1])
+        parts = paired
+    return parts[0]
 
 
 class _AtomLayer:
@@ -387,35 +431,65 @@ class _AtomLayer:
 
     def __init__(self, prog: _Progression, roots: Sequence[int], leaf_state: dict[int, int]):
         b, n = prog.bdd, prog.n_atoms
-        index: dict[int, int] = {}
-        self.var: list[int] = []
-        self.lo: list[int] = []
-        self.hi: list[int] = []
+        var, lo, hi = b.var, b.lo, b.hi
+        # A BDD node is made after its children, so node order is a topological order.
+        inner = sorted(u for u in prog.cut_nodes() if u > TRUE and var[u] < n)
+        if len(inner) >= _VECTOR_MIN_NODES:
+            self._translate_vectorised(prog, inner, roots, leaf_state)
+            return
+        index = {u: k for k, u in enumerate(inner)}
 
         def ref(u: int) -> int:
-            if u <= TRUE or b.var[u] >= n:
-                return -1 - leaf_state[u]
-            return index[u]
+            k = index.get(u)
+            return -1 - leaf_state[u] if k is None else k
 
-        for root in roots:
-            stack = [root]
-            while stack:
-                u = stack[-1]
-                if u in index or u <= TRUE or b.var[u] >= n:
-                    stack.pop()
-                    continue
-                pending = [
-                    w for w in (b.hi[u], b.lo[u]) if w > TRUE and b.var[w] < n and w not in index
-                ]
-                if pending:
-                    stack.extend(pending)
-                    continue
-                stack.pop()
-                index[u] = len(self.var)
-                self.var.append(b.var[u])
-                self.lo.append(ref(b.lo[u]))
-                self.hi.append(ref(b.hi[u]))
+        self.var: list[int] = [var[u] for u in inner]
+        self.lo: list[int] = [ref(lo[u]) for u in inner]
+        self.hi: list[int] = [ref(hi[u]) for u in inner]
         self.roots = [ref(r) for r in roots]
+
+    def _translate_vectorised(
+        self,
+        prog: _Progression,
+        inner: list[int],
+        roots: Sequence[int],
+        leaf_state: dict[int, int],
+    ) -> None:
+        """:meth:`__init__`'s renumbering on arrays: BDD node -> layer index, or
+        ``-1 - state`` for a leaf."""
+        b = prog.bdd
+        nodes = np.asarray(inner, dtype=np.int64)
+        ref = np.zeros(len(b), dtype=np.int64)
+        leaves = np.fromiter(leaf_state.keys(), dtype=np.int64, count=len(leaf_state))
+        states = np.fromiter(leaf_state.values(), dtype=np.int64, count=len(leaf_state))
+        ref[leaves] = -1 - states
+        ref[nodes] = np.arange(len(nodes), dtype=np.int64)
+        self.var = np.asarray(b.var, dtype=np.int64)[nodes].tolist()
+        self.lo = ref[np.asarray(b.lo, dtype=np.int64)[nodes]].tolist()
+        self.hi = ref[np.asarray(b.hi, dtype=np.int64)[nodes]].tolist()
+        self.roots = ref[np.asarray(roots, dtype=np.int64)].tolist()
+
+    def refine(
+        self, classes: list[int], tick: Callable[[], None]
+    ) -> tuple[list[int], list[int], list[tuple[int, int, int]]]:
+        """Moore refinement from the partition ``classes`` to the coarsest stable one:
+        (class of each state, numbered by first state; each state's signature; the
+        signature diagram, leaves ``-1 - class``)."""
+        if self.var and len(self.var) >= _VECTOR_MIN_NODES:
+            return self._refine_vectorised(classes, tick)
+        n_classes = len(set(classes))
+        while True:
+            sigs, _ = self.signatures(classes)
+            index: dict[tuple[int, int], int] = {}
+            classes = [
+                index.setdefault((c, g), len(index)) for c, g in zip(classes, sigs, strict=True)
+            ]
+            tick()
+            if len(index) == n_classes:
+                break
+            n_classes = len(index)
+        sigs, nodes = self.signatures(classes)
+        return classes, sigs, nodes
 
     def signatures(self, classes: Sequence[int]) -> tuple[list[int], list[tuple[int, int, int]]]:
         """Each state's transition function with targets replaced by their class: a
@@ -441,30 +515,82 @@ class _AtomLayer:
         sigs = [lab[r] if r >= 0 else -1 - classes[-1 - r] for r in self.roots]
         return sigs, nodes
 
+    def _refine_vectorised(
+        self, classes_in: list[int], tick: Callable[[], None]
+    ) -> tuple[list[int], list[int], list[tuple[int, int, int]]]:
+        """:meth:`refine` with each round's relabelling done one atom level at a time on
+        arrays: in an ordered diagram a node's children test later atoms (or are
+        leaves), so the levels are processed from the last atom up, and the nodes of
+        one level are made unique by sorting their (lo, hi) labels."""
+        var = np.asarray(self.var, dtype=np.int64)
+        lo = np.asarray(self.lo, dtype=np.int64)
+        hi = np.asarray(self.hi, dtype=np.int64)
+        roots = np.asarray(self.roots, dtype=np.int64)
+        levels = [(v, np.flatnonzero(var == v)) for v in sorted(set(self.var), reverse=True)]
+        lo_node, lo_leaf, lo_is_node = np.maximum(lo, 0), np.maximum(-1 - lo, 0), lo >= 0
+        hi_node, hi_leaf, hi_is_node = np.maximum(hi, 0), np.maximum(-1 - hi, 0), hi >= 0
+        root_node, root_leaf = np.maximum(roots, 0), np.maximum(-1 - roots, 0)
+        classes = np.asarray(classes_in, dtype=np.int64)
+        n_classes = len(set(classes_in))
+        lab = np.empty(len(var), dtype=np.int64)
 
-#: A work item that only restores a cube entry on the way back up.
-_RESET = -(1 << 62)
+        def signatures(
+            classes: np.ndarray, keep: bool
+        ) -> tuple[np.ndarray, int, list[tuple[int, np.ndarray, np.ndarray]]]:
+            leaf = -1 - classes
+            made: list[tuple[int, np.ndarray, np.ndarray]] = []
+            n_made = 0
+            span = len(var) + len(classes) + 1
+            for v, idx in levels:
+                a = np.where(lo_is_node[idx], lab[lo_node[idx]], leaf[lo_leaf[idx]])
+                c = np.where(hi_is_node[idx], lab[hi_node[idx]], leaf[hi_leaf[idx]])
+                out = a.copy()
+                diff = np.flatnonzero(a != c)
+                if len(diff):
+                    key = (a[diff] + len(classes)) * span + (c[diff] + len(classes))
+                    uniq, _, inverse = _unique(key)
+                    out[diff] = n_made + inverse
+                    n_made += len(uniq)
+                    if keep:
+                        made.append((v, uniq // span - len(classes), uniq % span - len(classes)))
+                lab[idx] = out
+            sigs = np.where(roots >= 0, lab[root_node], leaf[root_leaf])
+            return sigs, n_made, made
+
+        while True:
+            sigs, n_made, _ = signatures(classes, False)
+            key = classes * (n_made + len(classes) + 1) + (sigs + len(classes))
+            uniq, first, inverse = _unique(key)
+            rank = np.empty(len(uniq), dtype=np.int64)
+            rank[np.argsort(first)] = np.arange(len(uniq))
+            classes = rank[inverse]
+            tick()
+            if len(uniq) == n_classes:
+                break
+            n_classes = len(uniq)
+        sigs, _, made = signatures(classes, True)
+        nodes: list[tuple[int, int, int]] = []
+        for v, a_lab, c_lab in made:
+            nodes.extend((v, a, c) for a, c in zip(a_lab.tolist(), c_lab.tolist(), strict=True))
+        return classes.tolist(), sigs.tolist(), nodes
 
 
-def _paths(nodes: Sequence[tuple[int, int, int]], root: int, n: int) -> dict[int, list[Cube]]:
-    """Leaf class -> disjoint cubes of the paths reaching it, false branches first."""
-    out: dict[int, list[Cube]] = {}
-    cube = [-1] * n
-    stack: list[tuple[int, int, int]] = [(root, -1, 0)]
-    while stack:
-        u, var, val = stack.pop()
-        if var >= 0:
-            cube[var] = val
-        if u == _RESET:
-            continue
-        if u < 0:
-            out.setdefault(-1 - u, []).append(tuple(cube))
-            continue
-        v, lo, hi = nodes[u]
-        stack.append((_RESET, v, -1))
-        stack.append((hi, v, 1))
-        stack.append((lo, v, 0))
-    return out
+def _unique(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The distinct values of ``key`` in increasing order, the index of each one's first
+    occurrence, and each element's position among them (``np.unique`` without its
+    first-call import of ``numpy.ma``, 36 ms)."""
+    order = np.argsort(key, kind="stable")
+    ordered = key[order]
+    new = np.empty(len(key), dtype=bool)
+    new[:1] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=new[1:])
+    inverse = np.empty(len(key), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return ordered[new], order[new], inverse
+
+
+#: Atom-layer nodes [count] from which Moore refinement runs on arrays.
+_VECTOR_MIN_NODES = 4096
 
 
 def merge_cubes(cubes: Sequence[Cube], limit: int = 64) -> tuple[Cube, ...]:
@@ -519,7 +645,8 @@ def compile_ltlf(
 
     ``atoms`` fixes the alphabet and the order of cube entries; by default the formula's
     atoms in order of first occurrence. Atoms listed but absent from the formula are
-    don't-cares. States are numbered breadth-first from the initial state 0.
+    don't-cares. States are numbered in the order the exploration first reached them
+    (breadth-first over residuals), the initial state 0.
     ``limits`` bounds the work (default :class:`CompileLimits`); past a bound the
     compilation stops with :class:`FormulaTooLarge`.
     """
@@ -545,11 +672,13 @@ def compile_ltlf(
 
 def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit: int) -> Dfa:
     prog = _Progression(alphabet, budget)
-    g = nnf(f)
+    g = prune_by_end_values(nnf(f), alphabet, on_grow=budget.check)
+    budget.check()
     prog.declare_obligations(g)
     # BDD operations recurse once per variable level.
     sys.setrecursionlimit(max(base_limit, 3 * (len(alphabet) + len(prog._obligations)) + 1000))
     prog.build_constraint()
+    budget.check()
     # State 0 is the formula itself; the others are residuals, keyed by u ∧ C.
     roots: list[int] = [prog.unfold(g)]
     final: list[bool] = [holds_on_empty(f)]
@@ -571,48 +700,30 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
             leaf_state[u] = s
         i += 1
 
+    budget.check()
     layer = _AtomLayer(prog, roots, leaf_state)
-    # Moore refinement.
-    classes = [1 if acc else 0 for acc in final]
-    n_classes = len(set(classes))
-    while True:
-        sigs, _ = layer.signatures(classes)
-        index: dict[tuple[int, int], int] = {}
-        classes = [index.setdefault((classes[s], sigs[s]), len(index)) for s in range(len(roots))]
-        budget.tick()
-        if len(index) == n_classes:
-            break
-        n_classes = len(index)
-
-    sigs, nodes = layer.signatures(classes)
+    budget.check()
+    # Every round checks the bounds: a round of a large automaton takes long.
+    classes, sigs, nodes = layer.refine([1 if acc else 0 for acc in final], budget.check)
+    n_classes = max(classes) + 1
     representative: dict[int, int] = {}
     for s, c in enumerate(classes):
         representative.setdefault(c, s)
-
-    # Breadth-first numbering from the initial class.
-    order: dict[int, int] = {classes[0]: 0}
-    paths: dict[int, dict[int, list[Cube]]] = {}
-    queue = deque([classes[0]])
-    while queue:
-        c = queue.popleft()
-        budget.tick(every=8)
-        paths[c] = _paths(nodes, sigs[representative[c]], len(alphabet))
-        for target in paths[c]:
-            if target not in order:
-                order[target] = len(order)
-                queue.append(target)
-
-    edges: list[tuple[Edge, ...]] = [()] * len(order)
-    accepting: set[int] = set()
-    # Guards of mission-sized automata are merged for reading; larger ones keep the
-    # disjoint path cubes of the diagram (as MONA prints them).
-    tidy = len(order) <= MERGE_MAX_STATES
-    for c, q in order.items():
-        budget.tick(every=8)
-        out = sorted(paths[c].items(), key=lambda item: order[item[0]])
-        edges[q] = tuple(
-            Edge(order[t], merge_cubes(cubes) if tidy else tuple(cubes)) for t, cubes in out
-        )
-        if final[representative[c]]:
-            accepting.add(q)
-    return Dfa(atoms=alphabet, initial=0, accepting=frozenset(accepting), edges=tuple(edges))
+    # Classes are numbered in the order of their first explored state: 0 is the initial.
+    diagram = GuardDiagram(
+        [v for v, _, _ in nodes],
+        [lo for _, lo, _ in nodes],
+        [hi for _, _, hi in nodes],
+        [sigs[representative[c]] for c in range(n_classes)],
+    )
+    accepting = frozenset(c for c in range(n_classes) if final[representative[c]])
+    n_cubes = diagram.n_cubes()
+    if n_cubes > budget.limits.max_cubes:
+        raise budget.refuse(f"{n_cubes} guard cubes, limit {budget.limits.max_cubes}")
+    if n_classes > MERGE_MAX_STATES or n_cubes > MERGE_MAX_CUBES:
+        return Dfa.from_diagram(alphabet, 0, accepting, diagram)
+    edges: list[tuple[Edge, ...]] = []
+    for q in range(n_classes):
+        paths = diagram.paths(q, len(alphabet))
+        edges.append(tuple(Edge(t, merge_cubes(paths[t])) for t in sorted(paths)))
+    return Dfa(alphabet, 0, accepting, tuple(edges), diagram)
