@@ -42,8 +42,6 @@ class Trail:
         self.spacing_m = spacing_m
         self.max_step_m = max_step_m
         self.points: list[tuple[float, float]] = []
-        #: Grows with every point kept: a map built from the trail is stale when it differs.
-        self.version = 0
 
     def add(self, x_m: float, y_m: float) -> bool:
         """Record the robot at (x, y); the stretch from the last point is filled in at
@@ -62,7 +60,6 @@ class Trail:
                     (lx + (x_m - lx) * i / n, ly + (y_m - ly) * i / n) for i in range(1, n)
                 ]
         self.points.append((x_m, y_m))
-        self.version += 1
         return True
 
     def mask(self, info: GridInfo) -> BoolArray:
