@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from common.ltlf.bdd import FALSE, TRUE, Bdd
+from common.ltlf.dfa import GuardDiagram
 from common.ltlf.dialects import Dialect, parse_dialect
 from common.ltlf.parser import LtlfSyntaxError
 from common.ltlf.semantics import postorder
@@ -207,7 +208,8 @@ def same_language(
     order = [index.get(v, len(atoms) + k) for k, v in enumerate(theirs.variables)]
     # Our automaton as edges with cubes, or (too many cubes to ship) as its diagram.
     edges: list[list[tuple[int, list[list[int]]]]] = ours.get("edges") or []
-    diagram: dict[str, list[int]] | None = ours.get("diagram")
+    shipped: dict[str, list[int]] | None = ours.get("diagram")
+    diagram = None if shipped is None else GuardDiagram(**shipped)
     accepting = set(ours["accepting"])
     deadline = time.monotonic() + budget_s
     n_cubes = sum(len(c) for out in edges for _, c in out)
@@ -252,11 +254,7 @@ def same_language(
     def step_ours(p: int, s: int) -> int:
         if diagram is None:
             return walk(ours_trie[p], s, our_positions)
-        u = diagram["roots"][p]
-        var, lo, hi = diagram["var"], diagram["lo"], diagram["hi"]
-        while u >= 0:
-            u = hi[u] if s >> var[u] & 1 else lo[u]
-        return -1 - u
+        return diagram.target(p, s)
 
     def first_symbol(cube: list[int]) -> int:
         return sum(1 << i for i, v in enumerate(cube) if v == 1)
@@ -265,19 +263,7 @@ def same_language(
         """Each target of our state p with one symbol that leads there."""
         if diagram is None:
             return [(t, first_symbol(cubes[0])) for t, cubes in edges[p]]
-        var, lo, hi = diagram["var"], diagram["lo"], diagram["hi"]
-        found: dict[int, int] = {}
-        visited: set[int] = set()
-        stack = [(diagram["roots"][p], 0)]
-        while stack:
-            u, s = stack.pop()
-            if u < 0:
-                found.setdefault(-1 - u, s)
-            elif u not in visited:
-                visited.add(u)
-                stack.append((hi[u], s | 1 << var[u]))
-                stack.append((lo[u], s))
-        return list(found.items())
+        return list(diagram.witnesses(p).items())
 
     phi = {ours["initial"]: theirs.initial}
     queue = deque([ours["initial"]])

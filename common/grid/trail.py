@@ -42,6 +42,16 @@ class Trail:
         self.spacing_m = spacing_m
         self.max_step_m = max_step_m
         self.points: list[tuple[float, float]] = []
+        # The last mask, the grid it is of, and how many points it holds: a mask of the
+        # same grid only rasterises the points added since (a planning cycle, not the
+        # whole episode's trail).
+        self._mask: BoolArray | None = None
+        self._mask_info: GridInfo | None = None
+        self._masked = 0
+
+    def __getstate__(self) -> dict[str, object]:
+        # The cached mask is not part of the trail (nor of a saved planner memory).
+        return {**self.__dict__, "_mask": None, "_mask_info": None, "_masked": 0}
 
     def add(self, x_m: float, y_m: float) -> bool:
         """Record the robot at (x, y); the stretch from the last point is filled in at
@@ -68,25 +78,35 @@ class Trail:
         them crosses (its midpoint's cell, else the one beside the first) is added too.
         Points closer than half a cell keep consecutive cells adjacent; a coarser trail
         leaves gaps (only ``max_step_m`` jumps are meant to)."""
-        out = np.zeros((info.rows, info.cols), dtype=bool)
-        if not self.points or not info.rows or not info.cols:
-            return out
-        xy = np.asarray(self.points, dtype=np.float64)
-        res = info.resolution_m
-        col = np.floor((xy[:, 0] - info.origin_x_m) / res).astype(np.int64)
-        row = np.floor((xy[:, 1] - info.origin_y_m) / res).astype(np.int64)
-        rows, cols = [row], [col]
-        diagonal = (np.abs(np.diff(row)) == 1) & (np.abs(np.diff(col)) == 1)
-        if diagonal.any():
-            i = np.nonzero(diagonal)[0]
-            mid = 0.5 * (xy[i] + xy[i + 1])
-            mid_col = np.floor((mid[:, 0] - info.origin_x_m) / res).astype(np.int64)
-            mid_row = np.floor((mid[:, 1] - info.origin_y_m) / res).astype(np.int64)
-            # The midpoint lies in a corner neighbour unless it is the corner itself.
-            corner = (mid_row != row[i]) ^ (mid_col != col[i])
-            rows.append(np.where(corner, mid_row, row[i]))
-            cols.append(np.where(corner, mid_col, col[i + 1]))
-        r, c = np.concatenate(rows), np.concatenate(cols)
-        inside = (r >= 0) & (r < info.rows) & (c >= 0) & (c < info.cols)
-        out[r[inside], c[inside]] = True
-        return out
+        if self._mask is None or info != self._mask_info:
+            self._mask = np.zeros((info.rows, info.cols), dtype=bool)
+            self._mask_info, self._masked = info, 0
+        if self._masked < len(self.points) and info.rows and info.cols:
+            # From the last point already drawn, so its step to the next is closed too.
+            start = max(0, self._masked - 1)
+            _rasterise(self.points[start:], info, self._mask)
+            self._masked = len(self.points)
+        return self._mask.copy()
+
+
+def _rasterise(points: list[tuple[float, float]], info: GridInfo, out: BoolArray) -> None:
+    """Set the cells of ``out`` (the grid ``info``) that :meth:`Trail.mask` describes for
+    the consecutive ``points``."""
+    xy = np.asarray(points, dtype=np.float64)
+    res = info.resolution_m
+    col = np.floor((xy[:, 0] - info.origin_x_m) / res).astype(np.int64)
+    row = np.floor((xy[:, 1] - info.origin_y_m) / res).astype(np.int64)
+    rows, cols = [row], [col]
+    diagonal = (np.abs(np.diff(row)) == 1) & (np.abs(np.diff(col)) == 1)
+    if diagonal.any():
+        i = np.nonzero(diagonal)[0]
+        mid = 0.5 * (xy[i] + xy[i + 1])
+        mid_col = np.floor((mid[:, 0] - info.origin_x_m) / res).astype(np.int64)
+        mid_row = np.floor((mid[:, 1] - info.origin_y_m) / res).astype(np.int64)
+        # The midpoint lies in a corner neighbour unless it is the corner itself.
+        corner = (mid_row != row[i]) ^ (mid_col != col[i])
+        rows.append(np.where(corner, mid_row, row[i]))
+        cols.append(np.where(corner, mid_col, col[i + 1]))
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    inside = (r >= 0) & (r < info.rows) & (c >= 0) & (c < info.cols)
+    out[r[inside], c[inside]] = True

@@ -389,26 +389,6 @@ class _Progression:
                 stack.append(hi[u])
                 stack.append(lo[u])
         return found
-        seen.add(root)
-        stack = [root]
-        walked = 0
-        while stack:
-            u = stack.pop()
-            walked += 1
-            if walked % 4096 == 0:
-                self.budget.check()
-            if u <= TRUE or var[u] >= n:
-                found.append(u)
-                continue
-            w = hi[u]
-            if w not in seen:
-                seen.add(w)
-                stack.append(w)
-            w = lo[u]
-            if w not in seen:
-                seen.add(w)
-                stack.append(w)
-        return found
 
 
 def _balanced(op: Callable[[int, int], int], parts: list[int]) -> int:

@@ -96,19 +96,25 @@ class GuardDiagram:
 
     def targets(self, q: StateId) -> list[StateId]:
         """The distinct targets of the transitions out of q, in increasing order."""
-        var_lo, var_hi = self.lo, self.hi
-        found: set[StateId] = set()
+        return sorted(self.witnesses(q))
+
+    def witnesses(self, q: StateId) -> dict[StateId, int]:
+        """Each target of the transitions out of q with one symbol (a bit mask over the
+        atoms) that leads there. Along a path the atoms tested only increase, so the bits
+        set above a node never clash with those below it."""
+        var, lo, hi = self.var, self.lo, self.hi
+        found: dict[StateId, int] = {}
         visited: set[int] = set()
-        stack = [self.roots[q]]
+        stack = [(self.roots[q], 0)]
         while stack:
-            u = stack.pop()
+            u, symbol = stack.pop()
             if u < 0:
-                found.add(-1 - u)
+                found.setdefault(-1 - u, symbol)
             elif u not in visited:
                 visited.add(u)
-                stack.append(var_hi[u])
-                stack.append(var_lo[u])
-        return sorted(found)
+                stack.append((hi[u], symbol | 1 << var[u]))
+                stack.append((lo[u], symbol))
+        return found
 
     def lazy_edges(self, q: StateId, targets: Iterable[StateId], n_atoms: int) -> tuple[Edge, ...]:
         """The edges out of q towards ``targets``, their cubes written out when read."""

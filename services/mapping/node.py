@@ -234,7 +234,7 @@ class MappingService:
             self._frontiers_version = self.grid.version
             info = self.grid.info
             gmap = GeometricMap(self.grid.cells, info, self.params, self.trail.mask(info))
-            clusters = gmap.frontiers(self._robot_xy) if self.grid.info.rows else []
+            clusters = gmap.frontiers(self._robot_xy) if info.rows else []
             self._frontier_msgs = tuple(c.to_msg() for c in clusters)
         key = keys.frontiers(self.robot)
         area = self.grid.known_area()

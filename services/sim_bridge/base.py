@@ -208,7 +208,7 @@ class DiffDriveBase:
             left = abs(follow.turn_left_rad)
             if left > 1e-6:
                 # Slow down to end the turn on its angle: w <= sqrt(2 alpha |left|).
-                w = min(p.w_max_radps, math.sqrt(2.0 * p.alpha_max_radps2 * left), left / h_s)
+                w = min(self._braking_turn_rate(left), left / h_s)
                 return 0.0, math.copysign(w, follow.turn_left_rad)
             follow.status = "following"
         if follow.escape_rad is not None:
@@ -238,7 +238,7 @@ class DiffDriveBase:
             follow.align = False
         if abs(alpha) > p.turn_in_place_rad or follow.align:
             # Slow down to end the turn on the heading: w <= sqrt(2 alpha |alpha|).
-            w = min(p.w_max_radps, math.sqrt(2.0 * p.alpha_max_radps2 * abs(alpha)))
+            w = self._braking_turn_rate(alpha)
             return 0.0, math.copysign(w if follow.align else p.w_max_radps, alpha)
         # Brake to stop at the goal: v <= sqrt(2 a d), and creep in the last centimetres.
         v = min(p.v_max_mps, math.sqrt(2.0 * p.a_max_mps2 * max(remaining, 0.0)))
@@ -251,12 +251,20 @@ class DiffDriveBase:
             v = abs(w / curvature)
         return v, w
 
+    def _braking_turn_rate(self, angle_rad: float) -> float:
+        """The turn rate [rad/s] that can still stop within ``angle_rad``:
+        w <= sqrt(2 alpha |angle|), at most the limit."""
+        p = self.params
+        return min(p.w_max_radps, math.sqrt(2.0 * p.alpha_max_radps2 * abs(angle_rad)))
+
+    def _refused(self, now_m: float, new_m: float) -> bool:
+        """The bumper: a step from clearance ``now_m`` to ``new_m`` [m] is refused when it
+        ends closer than the radius and closer than it started."""
+        return new_m < self.params.radius_m - 1e-9 and new_m < now_m - 1e-9
+
     def _allowed(self, x_m: float, y_m: float) -> bool:
-        """Whether the bumper lets the centre move from where it is to (x, y) (the rule of
-        :meth:`_integrate`)."""
-        now = self.clearance_at(self.x_m, self.y_m)
-        new = self.clearance_at(x_m, y_m)
-        return not (new < self.params.radius_m - 1e-9 and new < now - 1e-9)
+        """Whether the bumper lets the centre move from where it is to (x, y)."""
+        return not self._refused(self.clearance_at(self.x_m, self.y_m), self.clearance_at(x_m, y_m))
 
     def _escape_heading(self, follow: _Follow) -> float | None:
         """After a contact: None when the way on (the carrot's bearing) is open or the
@@ -293,8 +301,7 @@ class DiffDriveBase:
         p = self.params
         alpha = wrap_angle(follow.escape_rad - self.yaw_rad)
         if abs(alpha) > _ALIGNED_RAD and follow.escape_left_m >= _ESCAPE_M:
-            w = min(p.w_max_radps, math.sqrt(2.0 * p.alpha_max_radps2 * abs(alpha)))
-            return 0.0, math.copysign(w, alpha)
+            return 0.0, math.copysign(self._braking_turn_rate(alpha), alpha)
         follow.escape_left_m -= abs(self.v_mps) * h_s
         if follow.escape_left_m <= 0.0:
             follow.escape_rad, follow.align = None, True  # then face the way on again
@@ -360,7 +367,7 @@ class DiffDriveBase:
         if v != 0.0:
             now = self.clearance_at(self.x_m, self.y_m)
             new = self.clearance_at(nx, ny)
-            if new < p.radius_m - 1e-9 and new < now - 1e-9:
+            if self._refused(now, new):
                 # Bumper: refuse the step, stop, report once per contact.
                 if not self._in_contact:
                     self.collisions += 1

@@ -45,7 +45,7 @@ def test_the_mask_is_one_4_connected_line_of_the_cells_passed() -> None:
         y = min(max(y + 0.06 * math.sin(heading), 0.3), 5.7)
         trail.add(x, y)
     mask = trail.mask(grid)
-    labels, count = components(mask)
+    _, count = components(mask)
     assert count == 1  # 4-connected: the coarse graph and the path search can use it
     # No wider than the line: every cell is within a cell's diagonal of the polyline.
     rr, cc = np.nonzero(mask)
@@ -53,7 +53,6 @@ def test_the_mask_is_one_4_connected_line_of_the_cells_passed() -> None:
     pts = np.asarray(trail.points)
     nearest = np.min(np.hypot(*(centres[:, None, :] - pts[None, :, :]).transpose(2, 0, 1)), axis=1)
     assert nearest.max() <= RES * math.sqrt(2.0) / 2.0 + 0.02
-    assert labels[mask].min() == 1
 
 
 def two_rooms_behind_a_narrowed_door() -> tuple[np.ndarray, GridInfo]:
@@ -86,3 +85,23 @@ def test_a_door_the_robot_came_through_stays_open_on_the_map() -> None:
             x, y = a + t * (b - a)
             assert opened.nav[int(y / RES), int(x / RES)]
     assert not opened.nav[15, 39]  # beside the trail the frame is still closed
+
+
+def test_a_mask_drawn_as_the_trail_grows_is_the_mask_of_the_whole_trail() -> None:
+    rng = np.random.default_rng(5)
+    grids = (
+        info(120, 120),
+        GridInfo(resolution_m=RES, origin_x_m=-1.6, origin_y_m=-1.6, rows=184, cols=184),
+    )
+    growing = Trail()
+    x, y, heading = 3.0, 3.0, 0.0
+    for k in range(300):
+        heading += rng.normal(0.0, 0.5)
+        x = min(max(x + 0.06 * math.cos(heading), 0.3), 5.7)
+        y = min(max(y + 0.06 * math.sin(heading), 0.3), 5.7)
+        growing.add(x, y)
+        if k % 7 == 0:
+            grid = grids[k % 2]  # the grid grows now and then: the mask starts afresh
+            whole = Trail()
+            whole.points = list(growing.points)
+            assert np.array_equal(growing.mask(grid), whole.mask(grid))
