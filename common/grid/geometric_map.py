@@ -250,6 +250,7 @@ def plan_route_on(
         (float(goal_xy[0]), float(goal_xy[1])),
         escape_m=escape,
         goal_snap_m=SNAP_M,
+        wire_cells=gmap.cells,
     )
 
 

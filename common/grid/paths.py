@@ -28,6 +28,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from common.grid.geodesic import CoarseGraph, grid_graph
 from common.grid.inflation import Circle, rasterise_circles
+from common.grid.occupancy import FREE, OCCUPIED
 from common.msgs import GridInfo
 
 BoolArray = npt.NDArray[np.bool_]
@@ -71,9 +72,16 @@ def _centre(info: GridInfo, r: int, c: int) -> tuple[float, float]:
 
 
 def nearest_cell(
-    mask: BoolArray, info: GridInfo, xy: tuple[float, float], radius_m: float
+    mask: BoolArray,
+    info: GridInfo,
+    xy: tuple[float, float],
+    radius_m: float,
+    cells: npt.NDArray[np.int8] | None = None,
 ) -> tuple[int, int] | None:
-    """The ``mask`` cell whose centre is nearest to ``xy`` within ``radius_m``."""
+    """The ``mask`` cell whose centre is nearest to ``xy`` within ``radius_m``; with the
+    wire grid ``cells``, the nearest from which ``xy`` is not behind an obstacle
+    (:func:`behind_obstacle`): a goal beyond a wall is not snapped to the wall's other
+    side, where the robot would stand and never see it."""
     r, c = _cell(info, xy)
     rows, cols = mask.shape
     if 0 <= r < rows and 0 <= c < cols and mask[r, c]:
@@ -90,10 +98,40 @@ def nearest_cell(
     cx = info.origin_x_m + (cc + c0 + 0.5) * res
     cy = info.origin_y_m + (rr + r0 + 0.5) * res
     d2 = (cx - xy[0]) ** 2 + (cy - xy[1]) ** 2
-    k = int(np.argmin(d2))
-    if d2[k] > radius_m * radius_m:
-        return None
-    return int(rr[k] + r0), int(cc[k] + c0)
+    if cells is None:
+        k = int(np.argmin(d2))
+        if d2[k] > radius_m * radius_m:
+            return None
+        return int(rr[k] + r0), int(cc[k] + c0)
+    goal = np.array(xy, dtype=np.float64)
+    for k in np.argsort(d2, kind="stable"):
+        if d2[k] > radius_m * radius_m:
+            return None
+        if not behind_obstacle(cells, info, np.array([cx[k], cy[k]]), goal):
+            return int(rr[k] + r0), int(cc[k] + c0)
+    return None
+
+
+def behind_obstacle(
+    cells: npt.NDArray[np.int8], info: GridInfo, a: FloatArray, b: FloatArray
+) -> bool:
+    """Whether ``b`` lies behind an obstacle seen from ``a`` [m]: the segment a-b (sampled
+    every quarter cell) passes an occupied cell and, after it, a free one (a wall with a
+    mapped room beyond). A point inside the obstacle itself (an object's position on its
+    mapped furniture: only occupied or unknown cells after the first occupied one) is not
+    behind it. Samples beyond the grid count as unknown."""
+    res = info.resolution_m
+    n = max(2, math.ceil(float(np.hypot(*(b - a))) / (0.25 * res)) + 1)
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    pts = a[None, :] * (1 - t) + b[None, :] * t
+    col = np.floor((pts[:, 0] - info.origin_x_m) / res).astype(np.intp)
+    row = np.floor((pts[:, 1] - info.origin_y_m) / res).astype(np.intp)
+    rows, cols = cells.shape
+    inside = (row >= 0) & (col >= 0) & (row < rows) & (col < cols)
+    values = np.full(n, -1, dtype=np.int16)
+    values[inside] = cells[row[inside], col[inside]]
+    hits = np.flatnonzero(values == OCCUPIED)
+    return bool(hits.size) and bool((values[hits[0] :] == FREE).any())
 
 
 def segment_clear(mask: BoolArray, info: GridInfo, a: FloatArray, b: FloatArray) -> bool:
@@ -181,19 +219,28 @@ def plan_route(
     goal_xy: tuple[float, float],
     escape_m: float,
     goal_snap_m: float,
+    wire_cells: npt.NDArray[np.int8] | None = None,
 ) -> Route | Unreachable:
     """A route on ``allowed`` (navigable minus forbidden), with ``coarse`` its coarse
     graph. The start may lie up to ``escape_m`` outside ``allowed``; the goal is snapped
-    to the nearest allowed cell of the start's component within ``goal_snap_m``."""
+    to the nearest allowed cell of the start's component within ``goal_snap_m`` (with
+    the wire grid ``wire_cells``: one from which the goal is not behind an obstacle, see
+    :func:`nearest_cell`)."""
     start_cell = nearest_cell(allowed, info, start_xy, escape_m)
     if start_cell is None:
         return Unreachable(f"no navigable cell within {escape_m:.2f} m of the start")
     label = coarse.fine_label
     own = int(label[start_cell])
-    goal_cell = nearest_cell(label == own, info, goal_xy, goal_snap_m)
+    goal_cell = nearest_cell(label == own, info, goal_xy, goal_snap_m, wire_cells)
     if goal_cell is None:
         if nearest_cell(allowed, info, goal_xy, goal_snap_m) is None:
             return Unreachable(f"no navigable cell within {goal_snap_m:.2f} m of the goal")
+        behind = wire_cells is not None and nearest_cell(label == own, info, goal_xy, goal_snap_m)
+        if behind:
+            return Unreachable(
+                "the goal is behind an obstacle from every cell of the start's component "
+                f"within {goal_snap_m:.2f} m of it"
+            )
         return Unreachable("the goal is not connected to the start through known free space")
 
     # Coarse corridor.

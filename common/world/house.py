@@ -268,14 +268,21 @@ class House:
         half = wall_thickness_m / 2.0
         for seg in wall_segments:
             raster.mark_segment(walls, seg.a, seg.b, half, value=True)
+        openings = np.zeros((rows, cols), dtype=bool)
         for door in doors:
             if door.room_a < 0 or door.room_b < 0:
                 continue
             # Cut the opening through the full wall thickness (plus a cell of slack so
             # that no sliver of wall survives rounding).
-            raster.mark_segment(walls, door.a, door.b, half + resolution_m, value=False, caps=False)
+            raster.mark_segment(
+                openings, door.a, door.b, half + resolution_m, value=True, caps=False
+            )
+        walls &= ~openings
 
-        occupancy = walls | (room_index < 0)
+        # Outside every room is solid, except in a door's opening: a cell whose centre lies
+        # on the boundary two rooms share is inside neither polygon, and would otherwise
+        # leave a one-cell sliver across a door on a cell-aligned wall.
+        occupancy = walls | ((room_index < 0) & ~openings)
         for obj in objects:
             if obj.blocks:
                 mask = raster.polygon_mask(obj.footprint)

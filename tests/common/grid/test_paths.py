@@ -151,3 +151,36 @@ def test_routes_in_explored_houses_stay_in_navigable_space() -> None:
                 row - round(-grid.info.origin_y_m / RES), col - round(-grid.info.origin_x_m / RES)
             ].all()
     assert found >= 5
+
+
+def test_a_goal_behind_a_wall_is_not_snapped_to_the_wall_s_near_side() -> None:
+    """The room beyond the door is closed by a forbidden circle: a goal 0.4 m beyond the
+    middle wall is within the snap radius of cells on the robot's side, but the robot
+    standing there would face the wall, never the goal; the route says unreachable."""
+    gmap = two_rooms_with_door()
+    door = (3.05, 2.45, 0.8)
+    goal = (3.5, 1.0)  # free cell of the right room, 0.4 m past the wall at x = 3.0-3.1
+    route = plan_route_on(gmap, (1.0, 1.0), goal, forbidden_circles=[door])
+    assert isinstance(route, Unreachable)
+    assert "behind an obstacle" in route.reason
+    # Without the circle the same goal is reached through the door, on the goal itself.
+    through = plan_route_on(gmap, (1.0, 1.0), goal)
+    assert isinstance(through, Route)
+    assert np.allclose(through.goal_xy_m, goal, atol=RES)
+
+
+def test_a_goal_inside_furniture_is_still_snapped_in_front_of_it() -> None:
+    """An object's position on its own mapped furniture (occupied, then unknown inside)
+    is snapped to the free cell in front: only a free cell beyond an obstacle makes the
+    goal 'behind' it."""
+    gmap = two_rooms_with_door()
+    cells = np.array(gmap.cells)
+    cells[20:30, 20:30] = UNKNOWN  # a cabinet's unseen inside ...
+    cells[20, 20:30] = cells[29, 20:30] = OCCUPIED  # ... its mapped sides
+    cells[20:30, 20] = cells[20:30, 29] = OCCUPIED
+    furnished = GeometricMap(cells, gmap.info, P)
+    route = plan_route_on(furnished, (1.25, 0.4), (1.25, 1.25))  # the cabinet's centre
+    assert isinstance(route, Route)
+    gx, gy = route.goal_xy_m
+    assert furnished.nav[int(gy / RES), int(gx / RES)]
+    assert np.hypot(gx - 1.25, gy - 1.25) <= 1.0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from common.world.fixtures import TWO_ROOM_FRIDGE_XY_M, two_room_house
@@ -89,3 +90,32 @@ def test_distance_to_footprint() -> None:
     assert fridge.distance_to(7.55, 0.45) == 0.0
     assert fridge.distance_to(6.7, 0.45) == pytest.approx(0.5)
     assert fridge.distance_to(6.9, 1.2) == pytest.approx(0.5)
+
+
+def test_a_door_on_a_wall_through_cell_centres_is_open() -> None:
+    """Two rooms whose shared wall runs through a column of cell centres (x = k.k25 m or
+    k.k75 m with the grid's origin at -0.5 m, common in procthor's layouts): rounding
+    leaves those centres in neither room polygon, and the door in that wall must still be
+    open across its whole width."""
+    from common.msgs import Pose2D
+    from common.world.house import Door, House, Room, WallSegment
+
+    for k in range(40, 60):
+        x = round(-0.5 + (k + 0.5) * 0.05, 3)
+        left = Room(0, "bedroom", ((0.0, 0.0), (0.0, 3.0), (x, 3.0), (x, 0.0)))
+        right = Room(1, "kitchen", ((x, 0.0), (x, 3.0), (x + 3.0, 3.0), (x + 3.0, 0.0)))
+        house = House.build(
+            name="aligned",
+            rooms=(left, right),
+            wall_segments=(WallSegment((x, 0.0), (x, 3.0)),),
+            doors=(Door("door|0|1", 0, 1, (x, 1.0), (x, 1.9)),),
+            objects=(),
+            start=Pose2D(x_m=1.0, y_m=1.5, yaw_rad=0.0),
+        )
+        _, col = house.cell_of(x, 1.45)
+        assert abs(house.origin_x_m + (col + 0.5) * house.resolution_m - x) < 1e-6
+        for y in np.arange(1.05, 1.9, house.resolution_m):
+            r, c = house.cell_of(x, float(y))
+            assert not house.occupancy[r, c - 3 : c + 4].any(), f"x = {x}: closed at y = {y:.2f}"
+        r, c = house.cell_of(x, 0.5)
+        assert house.occupancy[r, c]  # the wall beside the door stays
