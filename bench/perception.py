@@ -10,7 +10,17 @@ first), which gives:
 - precision: matched prototypes / prototypes;
 - recall: matched instances / instances seen by the camera (``recall_all``: / all);
 - category recall: categories of the house with a prototype within 2.5 m of an instance;
-- position error: mean (and median) distance of matched pairs (m).
+- position error: mean (and median) distance of matched pairs (m);
+- footprint overreach (beyond the paper, which keeps a point): how far the estimated
+  footprint of a matched prototype reaches beyond the true footprint, the largest
+  distance [m] from a vertex of the estimate to the true polygon (0 inside). The monitor
+  credits a visit within r_visit of the estimate, so an overreach of d lets it credit a
+  robot up to r_visit + d from the true object. Mean, 90th percentile and the share of
+  matched prototypes over 0.25 m; and the footprint missed: the largest distance [m]
+  from a true vertex to the estimate (what a forbidden disc leaves out).
+
+Houses: ``--houses N`` generated ones (seeds ``--seed``...), or with ``--houses-dir DIR``
+the first N ProcTHOR house JSON files of that folder in name order from index ``--seed``.
 
 Each house is run with the default error model and with an ideal VLM (every visible
 instance, true names and boxes, no hallucinations), which isolates what projection and
@@ -29,6 +39,7 @@ import sys
 import time
 from collections import Counter
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 import httpx
@@ -37,11 +48,22 @@ import numpy as np
 from bench.progress import Progress
 from common import keys
 from common.bus.service import TickContext
-from common.msgs import CameraFrame, Header, Message, NDArray, Pose2D, PoseStamped, SceneGraph
+from common.msgs import (
+    CameraFrame,
+    Header,
+    Message,
+    NDArray,
+    ObjectNode,
+    Pose2D,
+    PoseStamped,
+    SceneGraph,
+)
+from common.polygon import polygon_distances
 from common.scene.params import VlmParams, VlmStubParams
 from common.settings import Settings
 from common.world.generator import generate_house
-from common.world.house import House, point_in_polygon
+from common.world.house import House, WorldObject, point_in_polygon
+from common.world.load import load_house
 from common.world.reachability import robot_free_mask
 from services.perception.node import PerceptionService
 from services.perception.vlm_client import VlmClient
@@ -121,6 +143,11 @@ class Quality:
     category_recall: float
     mean_error_m: float
     median_error_m: float
+    footprint_overreach_mean_m: float
+    footprint_overreach_p90_m: float
+    #: share of matched prototypes whose footprint reaches over 0.25 m beyond the truth
+    footprint_overreach_over_25cm: float
+    footprint_missed_mean_m: float
     rooms: int
     true_rooms: int
     keyframes: int
@@ -141,11 +168,16 @@ def evaluate(
     used_p: set[int] = set()
     used_o: set[int] = set()
     errors: list[float] = []
+    overreach: list[float] = []
+    missed: list[float] = []
     for d, i, j in sorted(pairs):
         if i not in used_p and j not in used_o:
             used_p.add(i)
             used_o.add(j)
             errors.append(d)
+            over, miss = footprint_errors(graph.objects[i], house.objects[j])
+            overreach.append(over)
+            missed.append(miss)
     seen_idx = {j for j, o in enumerate(house.objects) if o.instance_id in seen}
     categories = {o.category for o in house.objects}
     found = {
@@ -171,11 +203,30 @@ def evaluate(
         category_recall=len(found) / len(categories) if categories else 0.0,
         mean_error_m=statistics.fmean(errors) if errors else math.nan,
         median_error_m=statistics.median(errors) if errors else math.nan,
+        footprint_overreach_mean_m=statistics.fmean(overreach) if overreach else math.nan,
+        footprint_overreach_p90_m=float(np.percentile(overreach, 90)) if overreach else math.nan,
+        footprint_overreach_over_25cm=(
+            sum(o > 0.25 for o in overreach) / len(overreach) if overreach else math.nan
+        ),
+        footprint_missed_mean_m=statistics.fmean(missed) if missed else math.nan,
         rooms=len(graph.rooms),
         true_rooms=len(house.rooms),
         keyframes=keyframes,
         frames=frames,
     )
+
+
+def footprint_errors(proto: ObjectNode, obj: WorldObject) -> tuple[float, float]:
+    """(overreach, missed) [m] of a prototype's footprint estimate against the true one
+    (module docstring); a prototype without a footprint counts as its point."""
+    estimate = list(proto.footprint_xy_m) or [(proto.x_m, proto.y_m)]
+    over = max(obj.distance_to(x, y) for x, y in estimate)
+    true_xy = np.asarray(obj.footprint, dtype=np.float64).reshape(-1, 2)
+    if len(estimate) >= 3:
+        miss = float(polygon_distances(true_xy, estimate).max())
+    else:
+        miss = float(np.hypot(*(true_xy - np.asarray(estimate[0])).T).max())
+    return over, miss
 
 
 async def run_house(
@@ -255,21 +306,32 @@ def _mean(rows: list[Quality], field: str) -> float:
     return statistics.fmean(values) if values else math.nan
 
 
+def house_names(args: argparse.Namespace) -> list[str]:
+    """The houses of the run: ``generated:SEED`` or paths of ProcTHOR house JSON files."""
+    if not args.houses_dir:
+        return [f"generated:{seed}" for seed in range(args.seed, args.seed + args.houses)]
+    files = sorted(Path(args.houses_dir).glob("*.json"))[args.seed : args.seed + args.houses]
+    if not files:
+        raise SystemExit(f"no house JSON in {args.houses_dir} from index {args.seed}")
+    return [str(f) for f in files]
+
+
 async def _main(args: argparse.Namespace) -> dict[str, Any]:
     settings = Settings()
-    seeds = list(range(args.seed, args.seed + args.houses))
+    names = house_names(args)
     models = {"default": VlmStubParams(port=0, seed=args.seed)}
     if not args.quick:
         models["ideal"] = IDEAL
     reference_s = await reference_round_trip_s()
     results: dict[str, Any] = {"reference_round_trip_s": reference_s, "models": {}}
-    bar = Progress("perception", total=len(models) * len(seeds), unit="houses")
+    bar = Progress("perception", total=len(models) * len(names), unit="houses")
     for name, stub_params in models.items():
         rows: list[Quality] = []
         per_kf: list[float] = []
-        for seed in seeds:
+        for spec in names:
+            seed = spec.split(":", 1)[1] if spec.startswith("generated:") else Path(spec).stem
             bar.advance(0, detail=f"{name} house {seed}")
-            house = generate_house(seed)
+            house = generate_house(int(seed)) if spec.startswith("generated:") else load_house(spec)
             poses = tour(house, args.spacing_m, args.step_deg)
             quality, elapsed, keyframes = await run_house(
                 house, stub_params, settings, poses, args.match_m
@@ -283,7 +345,11 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
                 f"P {quality.precision:.2f} (n>=2: {quality.precision_seen2:.2f}) "
                 f"R {quality.recall:.2f} "
                 f"(all {quality.recall_all:.2f}, categories {quality.category_recall:.2f}), "
-                f"error {quality.mean_error_m:.2f} m, rooms {quality.rooms}/{quality.true_rooms}, "
+                f"error {quality.mean_error_m:.2f} m, footprint overreach "
+                f"{quality.footprint_overreach_mean_m:.2f} m (p90 "
+                f"{quality.footprint_overreach_p90_m:.2f}, "
+                f"{100 * quality.footprint_overreach_over_25cm:.0f} % > 0.25 m), "
+                f"rooms {quality.rooms}/{quality.true_rooms}, "
                 f"{keyframes}/{quality.frames} keyframes"
             )
         summary = {
@@ -296,6 +362,10 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
                 "category_recall",
                 "mean_error_m",
                 "median_error_m",
+                "footprint_overreach_mean_m",
+                "footprint_overreach_p90_m",
+                "footprint_overreach_over_25cm",
+                "footprint_missed_mean_m",
             )
         }
         summary["keyframe_s"] = statistics.fmean(per_kf)
@@ -306,12 +376,16 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
             f"(n>=2: {summary['precision_seen2']:.3f}) "
             f"R {summary['recall']:.3f} (all {summary['recall_all']:.3f}, categories "
             f"{summary['category_recall']:.3f}), position error {summary['mean_error_m']:.3f} m "
-            f"(median {summary['median_error_m']:.3f}); {summary['keyframe_s'] * 1e3:.1f} ms "
+            f"(median {summary['median_error_m']:.3f}), footprint overreach "
+            f"{summary['footprint_overreach_mean_m']:.3f} m (p90 "
+            f"{summary['footprint_overreach_p90_m']:.3f}, "
+            f"{100 * summary['footprint_overreach_over_25cm']:.1f} % > 0.25 m), missed "
+            f"{summary['footprint_missed_mean_m']:.3f} m; {summary['keyframe_s'] * 1e3:.1f} ms "
             f"per keyframe = {summary['keyframe_per_round_trip']:.1f} stub round trips"
         )
     bar.close()
     results["config"] = {
-        "houses": seeds,
+        "houses": names,
         "spacing_m": args.spacing_m,
         "step_deg": args.step_deg,
         "match_m": args.match_m,
@@ -328,7 +402,6 @@ async def _episode(args: argparse.Namespace) -> dict[str, Any]:
     from common import codec
     from common.bus.zenoh_bus import open_bus
     from common.settings import BusParams
-    from common.world.load import load_house
 
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
@@ -394,7 +467,10 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--quick", action="store_true", help="one house, default model only")
     parser.add_argument("--json", help="write the figures to this file")
     parser.add_argument("--houses", type=int, default=None, help="generated houses (default 3)")
-    parser.add_argument("--seed", type=int, default=0, help="first house seed")
+    parser.add_argument("--seed", type=int, default=0, help="first house seed (or file index)")
+    parser.add_argument(
+        "--houses-dir", help="a folder of ProcTHOR house JSON instead of generated houses"
+    )
     parser.add_argument("--spacing-m", type=float, default=2.0, help="viewpoint grid spacing")
     parser.add_argument("--step-deg", type=float, default=15.0, help="turn between frames")
     parser.add_argument(
