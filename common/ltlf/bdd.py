@@ -17,6 +17,8 @@ from collections.abc import Callable
 FALSE = 0
 TRUE = 1
 _TERMINAL_VAR = 1 << 30
+#: Node indices [count] stay below this, so that two fit in one int key.
+_MAX_NODES = 1 << 32
 
 
 class Bdd:
@@ -30,12 +32,14 @@ class Bdd:
         self.var: list[int] = [_TERMINAL_VAR, _TERMINAL_VAR]
         self.lo: list[int] = [FALSE, TRUE]
         self.hi: list[int] = [FALSE, TRUE]
-        self._unique: dict[tuple[int, int, int], int] = {}
-        self._and: dict[tuple[int, int], int] = {}
-        self._or: dict[tuple[int, int], int] = {}
+        # Keys pack node indices (below 2^32: _MAX_NODES) into one int: ints are cheaper
+        # to hash than tuples and are not tracked by the garbage collector.
+        self._unique: dict[int, int] = {}
+        self._and: dict[int, int] = {}
+        self._or: dict[int, int] = {}
         self._not: dict[int, int] = {}
-        self._ite: dict[tuple[int, int, int], int] = {}
-        self._restrict: dict[tuple[int, int], int] = {}
+        self._ite: dict[int, int] = {}
+        self._restrict: dict[int, int] = {}
 
     def __len__(self) -> int:
         return len(self.var)
@@ -47,7 +51,7 @@ class Bdd:
         """The node testing variable ``v`` (``lo`` if false, ``hi`` if true), reduced."""
         if lo == hi:
             return lo
-        key = (v, lo, hi)
+        key = v << 64 | lo << 32 | hi
         u = self._unique.get(key)
         if u is None:
             u = len(self.var)
@@ -55,8 +59,23 @@ class Bdd:
             self.lo.append(lo)
             self.hi.append(hi)
             self._unique[key] = u
+            if u >= _MAX_NODES:
+                raise MemoryError(f"{u} BDD nodes")
             if u % self.grow_step == 0 and self.on_grow is not None:
                 self.on_grow(u)
+        return u
+
+    def _new(self, key: int, v: int, lo: int, hi: int) -> int:
+        """:meth:`mk` of a node not in the unique table yet (for the inlined callers)."""
+        u = len(self.var)
+        self.var.append(v)
+        self.lo.append(lo)
+        self.hi.append(hi)
+        self._unique[key] = u
+        if u >= _MAX_NODES:
+            raise MemoryError(f"{u} BDD nodes")
+        if u % self.grow_step == 0 and self.on_grow is not None:
+            self.on_grow(u)
         return u
 
     def variable(self, v: int) -> int:
@@ -72,45 +91,61 @@ class Bdd:
         return r
 
     def and_(self, u: int, w: int) -> int:
-        if u == FALSE or w == FALSE:
-            return FALSE
-        if u == TRUE:
-            return w
-        if w == TRUE or u == w:
+        if u == w:
             return u
-        key = (u, w) if u < w else (w, u)
+        if u <= TRUE:
+            return w if u == TRUE else FALSE
+        if w <= TRUE:
+            return u if w == TRUE else FALSE
+        key = u << 32 | w if u < w else w << 32 | u
         r = self._and.get(key)
-        if r is None:
-            var, lo, hi = self.var, self.lo, self.hi
-            vu, vw = var[u], var[w]
-            if vu == vw:
-                r = self.mk(vu, self.and_(lo[u], lo[w]), self.and_(hi[u], hi[w]))
-            elif vu < vw:
-                r = self.mk(vu, self.and_(lo[u], w), self.and_(hi[u], w))
-            else:
-                r = self.mk(vw, self.and_(u, lo[w]), self.and_(u, hi[w]))
-            self._and[key] = r
+        if r is not None:
+            return r
+        var, lo, hi = self.var, self.lo, self.hi
+        vu, vw = var[u], var[w]
+        if vu == vw:
+            v, r0, r1 = vu, self.and_(lo[u], lo[w]), self.and_(hi[u], hi[w])
+        elif vu < vw:
+            v, r0, r1 = vu, self.and_(lo[u], w), self.and_(hi[u], w)
+        else:
+            v, r0, r1 = vw, self.and_(u, lo[w]), self.and_(u, hi[w])
+        if r0 == r1:  # mk, inlined: the apply's innermost step
+            r = r0
+        else:
+            k3 = v << 64 | r0 << 32 | r1
+            r = self._unique.get(k3)
+            if r is None:
+                r = self._new(k3, v, r0, r1)
+        self._and[key] = r
         return r
 
     def or_(self, u: int, w: int) -> int:
-        if u == TRUE or w == TRUE:
-            return TRUE
-        if u == FALSE:
-            return w
-        if w == FALSE or u == w:
+        if u == w:
             return u
-        key = (u, w) if u < w else (w, u)
+        if u <= TRUE:
+            return TRUE if u == TRUE else w
+        if w <= TRUE:
+            return TRUE if w == TRUE else u
+        key = u << 32 | w if u < w else w << 32 | u
         r = self._or.get(key)
-        if r is None:
-            var, lo, hi = self.var, self.lo, self.hi
-            vu, vw = var[u], var[w]
-            if vu == vw:
-                r = self.mk(vu, self.or_(lo[u], lo[w]), self.or_(hi[u], hi[w]))
-            elif vu < vw:
-                r = self.mk(vu, self.or_(lo[u], w), self.or_(hi[u], w))
-            else:
-                r = self.mk(vw, self.or_(u, lo[w]), self.or_(u, hi[w]))
-            self._or[key] = r
+        if r is not None:
+            return r
+        var, lo, hi = self.var, self.lo, self.hi
+        vu, vw = var[u], var[w]
+        if vu == vw:
+            v, r0, r1 = vu, self.or_(lo[u], lo[w]), self.or_(hi[u], hi[w])
+        elif vu < vw:
+            v, r0, r1 = vu, self.or_(lo[u], w), self.or_(hi[u], w)
+        else:
+            v, r0, r1 = vw, self.or_(u, lo[w]), self.or_(u, hi[w])
+        if r0 == r1:
+            r = r0
+        else:
+            k3 = v << 64 | r0 << 32 | r1
+            r = self._unique.get(k3)
+            if r is None:
+                r = self._new(k3, v, r0, r1)
+        self._or[key] = r
         return r
 
     def ite(self, f: int, g: int, h: int) -> int:
@@ -125,7 +160,7 @@ class Bdd:
             return f if h == FALSE else self.or_(f, h)
         if h == FALSE:
             return self.and_(f, g)
-        key = (f, g, h)
+        key = f << 64 | g << 32 | h
         r = self._ite.get(key)
         if r is None:
             var, lo, hi = self.var, self.lo, self.hi
@@ -154,7 +189,7 @@ class Bdd:
         generalised cofactor "restrict" of Coudert & Madre 1990); ``f`` if care is FALSE."""
         if care in (TRUE, FALSE) or f <= TRUE:
             return f
-        key = (f, care)
+        key = f << 32 | care
         r = self._restrict.get(key)
         if r is None:
             vf, vc = self.var[f], self.var[care]

@@ -57,6 +57,7 @@ import resource
 import sys
 import time
 from collections.abc import Callable, Container, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -205,6 +206,7 @@ class _Progression:
         self.constraint = TRUE
         self._canon: dict[int, int] = {}
         self._cut_seen: set[int] = set()
+        self._layer: list[int] = []
 
     def obligation(self, strong: bool, f: Formula) -> int:
         key = (strong, f)
@@ -325,6 +327,32 @@ class _Progression:
             self._canon[u] = r
         return r
 
+    def initial(self, g: Formula) -> int:
+        """``unfold(g)``, the initial state's transition function.
+
+        When ``g`` is a temporal formula with an obligation of its own (F, U: ``N(g)``;
+        G, R, W: ``WN(g)``), or an And/Or of such, and C is TRUE, ``unfold(g)`` is also
+        :meth:`compose` of the obligations' conjunction (disjunction) K: composing K
+        substitutes each obligation's unfolding, and ``unfold`` of an And (Or) is the
+        conjunction (disjunction) of its operands' unfoldings. It is recorded as such,
+        so a residual that asks for exactly those obligations (``G p & F q`` before
+        ``q`` is seen) is not composed a second time."""
+        if self.constraint == TRUE:
+            parts = g.operands if isinstance(g, And | Or) else (g,)
+            keys = [self._own_obligation(h) for h in parts]
+            if all(k is not None for k in keys):
+                op = self.bdd.and_ if isinstance(g, And) else self.bdd.or_
+                return self.compose(_balanced(op, [k for k in keys if k is not None]))
+        return self.unfold(g)
+
+    def _own_obligation(self, f: Formula) -> int | None:
+        """The obligation whose unfolding is ``unfold(f)``, if ``f`` has one."""
+        if isinstance(f, Eventually | Until):
+            return self.obligation(True, f)
+        if isinstance(f, Always | Release | WeakUntil):
+            return self.obligation(False, f)
+        return None
+
     def successor(self, u: int) -> int:
         """The unfolding of the state whose key is ``u``: composed from ``u`` restricted
         to C (equal to ``u`` wherever C holds, and free of C's own clauses)."""
@@ -362,32 +390,37 @@ class _Progression:
             u = b.lo[u] if strong else b.hi[u]
         return u == TRUE
 
-    def cut_nodes(self) -> set[int]:
-        """Every node :meth:`cut` has walked: the atom layers of the explored states and
-        the residuals below them."""
-        return self._cut_seen
+    def layer_nodes(self) -> list[int]:
+        """The atom-layer nodes :meth:`cut` has walked (the states' transition diagrams
+        above their residuals), in walk order."""
+        return self._layer
 
     def cut(self, root: int) -> list[int]:
         """The residuals below the atom layer of ``root`` not found by an earlier call, in
         depth-first (false-first) order: each atom-layer node is walked once in all."""
-        n, seen = self.n_atoms, self._cut_seen
+        n, seen, layer = self.n_atoms, self._cut_seen, self._layer
         var, lo, hi = self.bdd.var, self.bdd.lo, self.bdd.hi
         found: list[int] = []
         stack = [root]
         walked = 0
         while stack:
             u = stack.pop()
-            if u in seen:
+            if u in seen:  # pushed twice before its first visit
                 continue
             seen.add(u)
-            walked += 1
-            if walked % 4096 == 0:
-                self.budget.check()
-            if u <= TRUE or var[u] >= n:
+            if var[u] >= n:  # a residual or a constant (whose level is past every variable)
                 found.append(u)
-            else:
-                stack.append(hi[u])
-                stack.append(lo[u])
+                continue
+            layer.append(u)
+            walked += 1
+            if walked & 4095 == 0:
+                self.budget.check()
+            w = hi[u]
+            if w not in seen:
+                stack.append(w)
+            w = lo[u]
+            if w not in seen:
+                stack.append(w)
         return found
 
 
@@ -410,66 +443,82 @@ class _AtomLayer:
     """
 
     def __init__(self, prog: _Progression, roots: Sequence[int], leaf_state: dict[int, int]):
-        b, n = prog.bdd, prog.n_atoms
+        b = prog.bdd
         var, lo, hi = b.var, b.lo, b.hi
-        # A BDD node is made after its children, so node order is a topological order.
-        inner = sorted(u for u in prog.cut_nodes() if u > TRUE and var[u] < n)
-        if len(inner) >= _VECTOR_MIN_NODES:
-            self._translate_vectorised(prog, inner, roots, leaf_state)
+        #: Whether no two leaves are the same state: the layer, leaves read as states, is
+        #: then a reduced diagram (distinct BDD nodes stay distinct).
+        self.injective = len(set(leaf_state.values())) == len(leaf_state)
+        n_nodes = len(prog.layer_nodes())
+        self.vectorised = n_nodes >= max(1, _VECTOR_MIN_NODES)
+        if self.vectorised:
+            self._translate_vectorised(prog, roots, leaf_state)
             return
-        index = {u: k for k, u in enumerate(inner)}
-
-        def ref(u: int) -> int:
-            k = index.get(u)
-            return -1 - leaf_state[u] if k is None else k
-
+        # A BDD node is made after its children, so node order is a topological order.
+        inner = sorted(prog.layer_nodes())
+        ref = {u: -1 - s for u, s in leaf_state.items()}
+        ref.update((u, k) for k, u in enumerate(inner))
         self.var: list[int] = [var[u] for u in inner]
-        self.lo: list[int] = [ref(lo[u]) for u in inner]
-        self.hi: list[int] = [ref(hi[u]) for u in inner]
-        self.roots = [ref(r) for r in roots]
+        self.lo: list[int] = [ref[lo[u]] for u in inner]
+        self.hi: list[int] = [ref[hi[u]] for u in inner]
+        self.roots: list[int] = [ref[r] for r in roots]
 
     def _translate_vectorised(
-        self,
-        prog: _Progression,
-        inner: list[int],
-        roots: Sequence[int],
-        leaf_state: dict[int, int],
+        self, prog: _Progression, roots: Sequence[int], leaf_state: dict[int, int]
     ) -> None:
         """:meth:`__init__`'s renumbering on arrays: BDD node -> layer index, or
         ``-1 - state`` for a leaf."""
         b = prog.bdd
-        nodes = np.asarray(inner, dtype=np.int64)
+        nodes = np.sort(np.asarray(prog.layer_nodes(), dtype=np.int64))
         ref = np.zeros(len(b), dtype=np.int64)
         leaves = np.fromiter(leaf_state.keys(), dtype=np.int64, count=len(leaf_state))
         states = np.fromiter(leaf_state.values(), dtype=np.int64, count=len(leaf_state))
         ref[leaves] = -1 - states
         ref[nodes] = np.arange(len(nodes), dtype=np.int64)
-        self.var = np.asarray(b.var, dtype=np.int64)[nodes].tolist()
-        self.lo = ref[np.asarray(b.lo, dtype=np.int64)[nodes]].tolist()
-        self.hi = ref[np.asarray(b.hi, dtype=np.int64)[nodes]].tolist()
-        self.roots = ref[np.asarray(roots, dtype=np.int64)].tolist()
+        self.var_a = np.asarray(b.var, dtype=np.int64)[nodes]
+        self.lo_a = ref[np.asarray(b.lo, dtype=np.int64)[nodes]]
+        self.hi_a = ref[np.asarray(b.hi, dtype=np.int64)[nodes]]
+        self.roots_a = ref[np.asarray(roots, dtype=np.int64)]
+        self.var = self.var_a.tolist()
+        self.lo = self.lo_a.tolist()
+        self.hi = self.hi_a.tolist()
+        self.roots = self.roots_a.tolist()
 
-    def refine(
-        self, classes: list[int], tick: Callable[[], None]
-    ) -> tuple[list[int], list[int], list[tuple[int, int, int]]]:
+    def refine(self, classes: list[int], tick: Callable[[], None]) -> _Minimal:
         """Moore refinement from the partition ``classes`` to the coarsest stable one:
-        (class of each state, numbered by first state; each state's signature; the
-        signature diagram, leaves ``-1 - class``)."""
-        if self.var and len(self.var) >= _VECTOR_MIN_NODES:
+        the class of each state, numbered by first state, and the signature diagram
+        (leaves ``-1 - class``) with each state's signature in it.
+
+        A partition into singletons is stable without another round; the signatures of
+        a round that changed nothing are the final ones; and a partition into singletons
+        whose leaves are distinct states has the layer itself as its diagram."""
+        if self.vectorised:
             return self._refine_vectorised(classes, tick)
+        n_states = len(self.roots)
         n_classes = len(set(classes))
-        while True:
-            sigs, _ = self.signatures(classes)
+        last: tuple[list[int], list[tuple[int, int, int]]] | None = None
+        while n_classes < n_states:
+            sigs, nodes = self.signatures(classes)
             index: dict[tuple[int, int], int] = {}
-            classes = [
-                index.setdefault((c, g), len(index)) for c, g in zip(classes, sigs, strict=True)
-            ]
+            new = [index.setdefault((c, g), len(index)) for c, g in zip(classes, sigs, strict=True)]
             tick()
             if len(index) == n_classes:
+                if new == classes:
+                    last = sigs, nodes
+                classes = new
                 break
-            n_classes = len(index)
-        sigs, nodes = self.signatures(classes)
-        return classes, sigs, nodes
+            classes, n_classes = new, len(index)
+        else:
+            classes = list(range(n_states))
+            if self.injective:
+                return _Minimal(classes, self.var, self.lo, self.hi, self.roots)
+        sigs, nodes = last if last is not None else self.signatures(classes)
+        return _Minimal(
+            classes,
+            [v for v, _, _ in nodes],
+            [a for _, a, _ in nodes],
+            [c for _, _, c in nodes],
+            sigs,
+        )
 
     def signatures(self, classes: Sequence[int]) -> tuple[list[int], list[tuple[int, int, int]]]:
         """Each state's transition function with targets replaced by their class: a
@@ -495,30 +544,22 @@ class _AtomLayer:
         sigs = [lab[r] if r >= 0 else -1 - classes[-1 - r] for r in self.roots]
         return sigs, nodes
 
-    def _refine_vectorised(
-        self, classes_in: list[int], tick: Callable[[], None]
-    ) -> tuple[list[int], list[int], list[tuple[int, int, int]]]:
+    def _refine_vectorised(self, classes_in: list[int], tick: Callable[[], None]) -> _Minimal:
         """:meth:`refine` with each round's relabelling done one atom level at a time on
         arrays: in an ordered diagram a node's children test later atoms (or are
         leaves), so the levels are processed from the last atom up, and the nodes of
         one level are made unique by sorting their (lo, hi) labels."""
-        var = np.asarray(self.var, dtype=np.int64)
-        lo = np.asarray(self.lo, dtype=np.int64)
-        hi = np.asarray(self.hi, dtype=np.int64)
-        roots = np.asarray(self.roots, dtype=np.int64)
+        var, lo, hi, roots = self.var_a, self.lo_a, self.hi_a, self.roots_a
         levels = [(v, np.flatnonzero(var == v)) for v in sorted(set(self.var), reverse=True)]
         lo_node, lo_leaf, lo_is_node = np.maximum(lo, 0), np.maximum(-1 - lo, 0), lo >= 0
         hi_node, hi_leaf, hi_is_node = np.maximum(hi, 0), np.maximum(-1 - hi, 0), hi >= 0
         root_node, root_leaf = np.maximum(roots, 0), np.maximum(-1 - roots, 0)
-        classes = np.asarray(classes_in, dtype=np.int64)
-        n_classes = len(set(classes_in))
+        n_states = len(roots)
         lab = np.empty(len(var), dtype=np.int64)
 
-        def signatures(
-            classes: np.ndarray, keep: bool
-        ) -> tuple[np.ndarray, int, list[tuple[int, np.ndarray, np.ndarray]]]:
+        def signatures(classes: np.ndarray) -> tuple[np.ndarray, int, _Levels]:
             leaf = -1 - classes
-            made: list[tuple[int, np.ndarray, np.ndarray]] = []
+            made: _Levels = []
             n_made = 0
             span = len(var) + len(classes) + 1
             for v, idx in levels:
@@ -531,28 +572,61 @@ class _AtomLayer:
                     uniq, _, inverse = _unique(key)
                     out[diff] = n_made + inverse
                     n_made += len(uniq)
-                    if keep:
-                        made.append((v, uniq // span - len(classes), uniq % span - len(classes)))
+                    made.append((v, uniq // span - len(classes), uniq % span - len(classes)))
                 lab[idx] = out
             sigs = np.where(roots >= 0, lab[root_node], leaf[root_leaf])
             return sigs, n_made, made
 
-        while True:
-            sigs, n_made, _ = signatures(classes, False)
+        classes = np.asarray(classes_in, dtype=np.int64)
+        n_classes = len(set(classes_in))
+        last: tuple[np.ndarray, _Levels] | None = None
+        while n_classes < n_states:
+            sigs, n_made, made = signatures(classes)
             key = classes * (n_made + len(classes) + 1) + (sigs + len(classes))
             uniq, first, inverse = _unique(key)
             rank = np.empty(len(uniq), dtype=np.int64)
             rank[np.argsort(first)] = np.arange(len(uniq))
-            classes = rank[inverse]
+            new = rank[inverse]
             tick()
             if len(uniq) == n_classes:
+                if np.array_equal(new, classes):
+                    last = sigs, made
+                classes = new
                 break
-            n_classes = len(uniq)
-        sigs, _, made = signatures(classes, True)
-        nodes: list[tuple[int, int, int]] = []
-        for v, a_lab, c_lab in made:
-            nodes.extend((v, a, c) for a, c in zip(a_lab.tolist(), c_lab.tolist(), strict=True))
-        return classes.tolist(), sigs.tolist(), nodes
+            classes, n_classes = new, len(uniq)
+        else:
+            if self.injective:
+                return _Minimal(list(range(n_states)), self.var, self.lo, self.hi, self.roots)
+            classes = np.arange(n_states, dtype=np.int64)
+        if last is None:
+            sigs, _, made = signatures(classes)
+        else:
+            sigs, made = last
+        if made:
+            out_var = np.concatenate([np.full(len(a), v, dtype=np.int64) for v, a, _ in made])
+            out_lo = np.concatenate([a for _, a, _ in made])
+            out_hi = np.concatenate([c for _, _, c in made])
+        else:
+            out_var = out_lo = out_hi = np.zeros(0, dtype=np.int64)
+        return _Minimal(
+            classes.tolist(), out_var.tolist(), out_lo.tolist(), out_hi.tolist(), sigs.tolist()
+        )
+
+
+#: The nodes one signature pass made, level by level: (atom, lo labels, hi labels).
+_Levels = list[tuple[int, np.ndarray, np.ndarray]]
+
+
+class _Minimal(NamedTuple):
+    """The outcome of Moore refinement: each state's class (numbered by first state), the
+    signature diagram (children before parents, leaves ``-1 - class``) and each state's
+    signature in it."""
+
+    classes: list[int]
+    var: list[int]
+    lo: list[int]
+    hi: list[int]
+    sigs: list[int]
 
 
 def _unique(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -659,24 +733,28 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
     sys.setrecursionlimit(max(base_limit, 3 * (len(alphabet) + len(prog._obligations)) + 1000))
     prog.build_constraint()
     budget.check()
-    # State 0 is the formula itself; the others are residuals, keyed by u ∧ C.
-    roots: list[int] = [prog.unfold(g)]
+    # State 0 is the formula itself; the others are residuals, keyed by u ∧ C. A residual
+    # whose transition function and acceptance are a known state's is that state.
+    roots: list[int] = [prog.initial(g)]
     final: list[bool] = [holds_on_empty(f)]
     budget.add_state()
     state_of: dict[int, int] = {}
+    by_behaviour: dict[tuple[int, bool], int] = {(roots[0], final[0]): 0}
     leaf_state: dict[int, int] = {}
     i = 0
     while i < len(roots):
         for u in prog.cut(roots[i]):
-            if u in leaf_state:
-                continue
             key = prog.canonical(u)
             s = state_of.get(key)
             if s is None:
-                budget.add_state()
-                s = state_of[key] = len(roots)
-                roots.append(prog.successor(key))
-                final.append(prog.final(u))
+                root, ends = prog.successor(key), prog.final(u)
+                s = by_behaviour.get((root, ends))
+                if s is None:
+                    budget.add_state()
+                    s = by_behaviour[root, ends] = len(roots)
+                    roots.append(root)
+                    final.append(ends)
+                state_of[key] = s
             leaf_state[u] = s
         i += 1
 
@@ -684,17 +762,15 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
     layer = _AtomLayer(prog, roots, leaf_state)
     budget.check()
     # Every round checks the bounds: a round of a large automaton takes long.
-    classes, sigs, nodes = layer.refine([1 if acc else 0 for acc in final], budget.check)
+    minimal = layer.refine([1 if acc else 0 for acc in final], budget.check)
+    classes, sigs = minimal.classes, minimal.sigs
     n_classes = max(classes) + 1
     representative: dict[int, int] = {}
     for s, c in enumerate(classes):
         representative.setdefault(c, s)
     # Classes are numbered in the order of their first explored state: 0 is the initial.
     diagram = GuardDiagram(
-        [v for v, _, _ in nodes],
-        [lo for _, lo, _ in nodes],
-        [hi for _, _, hi in nodes],
-        [sigs[representative[c]] for c in range(n_classes)],
+        minimal.var, minimal.lo, minimal.hi, [sigs[representative[c]] for c in range(n_classes)]
     )
     accepting = frozenset(c for c in range(n_classes) if final[representative[c]])
     n_cubes = diagram.n_cubes()
