@@ -65,19 +65,6 @@ class Bdd:
                 self.on_grow(u)
         return u
 
-    def _new(self, key: int, v: int, lo: int, hi: int) -> int:
-        """:meth:`mk` of a node not in the unique table yet (for the inlined callers)."""
-        u = len(self.var)
-        self.var.append(v)
-        self.lo.append(lo)
-        self.hi.append(hi)
-        self._unique[key] = u
-        if u >= _MAX_NODES:
-            raise MemoryError(f"{u} BDD nodes")
-        if u % self.grow_step == 0 and self.on_grow is not None:
-            self.on_grow(u)
-        return u
-
     def variable(self, v: int) -> int:
         return self.mk(v, FALSE, TRUE)
 
@@ -109,13 +96,21 @@ class Bdd:
             v, r0, r1 = vu, self.and_(lo[u], w), self.and_(hi[u], w)
         else:
             v, r0, r1 = vw, self.and_(u, lo[w]), self.and_(u, hi[w])
-        if r0 == r1:  # mk, inlined: the apply's innermost step
+        if r0 == r1:  # mk, inlined: the innermost step of the apply
             r = r0
         else:
             k3 = v << 64 | r0 << 32 | r1
             r = self._unique.get(k3)
             if r is None:
-                r = self._new(k3, v, r0, r1)
+                r = len(var)
+                var.append(v)
+                lo.append(r0)
+                hi.append(r1)
+                self._unique[k3] = r
+                if r >= _MAX_NODES:
+                    raise MemoryError(f"{r} BDD nodes")
+                if r % self.grow_step == 0 and self.on_grow is not None:
+                    self.on_grow(r)
         self._and[key] = r
         return r
 
@@ -144,7 +139,15 @@ class Bdd:
             k3 = v << 64 | r0 << 32 | r1
             r = self._unique.get(k3)
             if r is None:
-                r = self._new(k3, v, r0, r1)
+                r = len(var)
+                var.append(v)
+                lo.append(r0)
+                hi.append(r1)
+                self._unique[k3] = r
+                if r >= _MAX_NODES:
+                    raise MemoryError(f"{r} BDD nodes")
+                if r % self.grow_step == 0 and self.on_grow is not None:
+                    self.on_grow(r)
         self._or[key] = r
         return r
 

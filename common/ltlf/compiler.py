@@ -203,6 +203,7 @@ class _Progression:
         self._unfold: dict[int, int] = {}
         self._keep: list[Formula] = []
         self._compose: dict[int, int] = {}
+        self._obligation_unfold: dict[int, int] = {}  # obligation variable -> its unfolding
         self.constraint = TRUE
         self._canon: dict[int, int] = {}
         self._cut_seen: set[int] = set()
@@ -356,6 +357,8 @@ class _Progression:
     def successor(self, u: int) -> int:
         """The unfolding of the state whose key is ``u``: composed from ``u`` restricted
         to C (equal to ``u`` wherever C holds, and free of C's own clauses)."""
+        if self.constraint == TRUE:
+            return self.compose(u)
         return self.compose(self.bdd.restrict(u, self.constraint))
 
     def compose(self, root: int) -> int:
@@ -363,23 +366,35 @@ class _Progression:
         b, memo = self.bdd, self._compose
         if root <= TRUE:
             return root
+        r = memo.get(root)
+        if r is not None:
+            return r
+        var, lo, hi = b.var, b.lo, b.hi
         stack = [root]
         while stack:
             u = stack[-1]
             if u in memo:
                 stack.pop()
                 continue
-            hi, lo = b.hi[u], b.lo[u]
-            pending = [w for w in (hi, lo) if w > TRUE and w not in memo]
+            t, e = hi[u], lo[u]
+            pending = False
+            if t > TRUE and t not in memo:
+                stack.append(t)
+                pending = True
+            if e > TRUE and e not in memo:
+                stack.append(e)
+                pending = True
             if pending:
-                stack.extend(pending)
                 continue
             stack.pop()
             self.budget.tick()
-            _, f = self._obligations[b.var[u] - self.n_atoms]
-            chi = hi if hi <= TRUE else memo[hi]
-            clo = lo if lo <= TRUE else memo[lo]
-            memo[u] = self.canonical(b.ite(self.unfold(f), chi, clo))
+            v = var[u]
+            unfolded = self._obligation_unfold.get(v)
+            if unfolded is None:
+                _, f = self._obligations[v - self.n_atoms]
+                unfolded = self._obligation_unfold[v] = self.unfold(f)
+            r = b.ite(unfolded, t if t <= TRUE else memo[t], e if e <= TRUE else memo[e])
+            memo[u] = r if self.constraint == TRUE else self.canonical(r)
         return memo[root]
 
     def final(self, u: int) -> bool:
@@ -643,6 +658,29 @@ def _unique(key: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return ordered[new], order[new], inverse
 
 
+def _count_cubes(diagram: GuardDiagram) -> int:
+    """:meth:`GuardDiagram.n_cubes`, one atom level at a time on arrays for large diagrams
+    (a node's children test later atoms, so the levels are counted from the last atom
+    up). The counts are floating point, exact while the total is below 2^52; past that
+    the exact count is taken."""
+    if len(diagram.var) < max(1, _VECTOR_MIN_NODES):
+        return diagram.n_cubes()
+    var = np.asarray(diagram.var, dtype=np.int64)
+    lo = np.asarray(diagram.lo, dtype=np.int64)
+    hi = np.asarray(diagram.hi, dtype=np.int64)
+    roots = np.asarray(diagram.roots, dtype=np.int64)
+    count = np.zeros(len(var), dtype=np.float64)
+    order = np.argsort(-var, kind="stable")
+    bounds = np.flatnonzero(np.diff(var[order])) + 1
+    for idx in np.split(order, bounds):
+        a, c = lo[idx], hi[idx]
+        count[idx] = np.where(a < 0, 1.0, count[np.maximum(a, 0)]) + np.where(
+            c < 0, 1.0, count[np.maximum(c, 0)]
+        )
+    total = float(np.where(roots < 0, 1.0, count[np.maximum(roots, 0)]).sum())
+    return int(total) if total < 2.0**52 else diagram.n_cubes()
+
+
 #: Atom-layer nodes [count] from which Moore refinement runs on arrays.
 _VECTOR_MIN_NODES = 4096
 
@@ -773,7 +811,7 @@ def _compile(f: Formula, alphabet: tuple[str, ...], budget: _Budget, base_limit:
         minimal.var, minimal.lo, minimal.hi, [sigs[representative[c]] for c in range(n_classes)]
     )
     accepting = frozenset(c for c in range(n_classes) if final[representative[c]])
-    n_cubes = diagram.n_cubes()
+    n_cubes = _count_cubes(diagram)
     if n_cubes > budget.limits.max_cubes:
         raise budget.refuse(f"{n_cubes} guard cubes, limit {budget.limits.max_cubes}")
     if n_classes > MERGE_MAX_STATES or n_cubes > MERGE_MAX_CUBES:

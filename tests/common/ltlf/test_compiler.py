@@ -203,3 +203,21 @@ def test_refinement_on_arrays_gives_the_same_automaton(f: Formula) -> None:
         compiler._VECTOR_MIN_NODES = old
     assert vectorised == plain
     assert_minimal_and_complete(vectorised)
+
+
+@given(formulas(n_atoms=4, max_leaves=9))
+@settings(max_examples=100, deadline=None, derandomize=True)
+def test_cube_count_on_arrays_equals_the_count_of_paths(f: Formula) -> None:
+    from common.ltlf import compiler
+
+    dfa = compile_ltlf(f)
+    assert dfa.diagram is not None
+    old = compiler._VECTOR_MIN_NODES
+    compiler._VECTOR_MIN_NODES = 1
+    try:
+        on_arrays = compiler._count_cubes(dfa.diagram)
+    finally:
+        compiler._VECTOR_MIN_NODES = old
+    assert on_arrays == dfa.diagram.n_cubes()
+    paths = sum(len(c) for q in dfa.states for c in dfa.diagram.paths(q, len(dfa.atoms)).values())
+    assert on_arrays == paths
