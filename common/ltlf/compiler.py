@@ -420,22 +420,20 @@ class _Progression:
         walked = 0
         while stack:
             u = stack.pop()
-            if u in seen:  # pushed twice before its first visit
-                continue
-            seen.add(u)
-            if var[u] >= n:  # a residual or a constant (whose level is past every variable)
-                found.append(u)
-                continue
-            layer.append(u)
-            walked += 1
-            if walked & 4095 == 0:
-                self.budget.check()
-            w = hi[u]
-            if w not in seen:
-                stack.append(w)
-            w = lo[u]
-            if w not in seen:
-                stack.append(w)
+            # Down the false branches at once; the true ones wait on the stack.
+            while u not in seen:
+                seen.add(u)
+                if var[u] >= n:  # a residual or a constant (its level is past every variable)
+                    found.append(u)
+                    break
+                layer.append(u)
+                walked += 1
+                if walked & 4095 == 0:
+                    self.budget.check()
+                w = hi[u]
+                if w not in seen:
+                    stack.append(w)
+                u = lo[u]
         return found
 
 
