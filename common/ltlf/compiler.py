@@ -34,7 +34,12 @@ De Giacomo & Vardi 2013) carried out symbolically on BDDs:
    multi-terminal decision diagram over the atoms, so equal signatures are equal keys
    (for large automata each round relabels the diagram one atom level at a time on
    arrays). The minimal automaton's states are the classes, numbered by their first
-   explored state.
+   explored state. A partition into singletons is stable as it is, and when no two
+   leaves of the atom layer are one state the layer is already that partition's
+   reduced diagram (distinct BDD nodes stay distinct): no further pass is made.
+   Residuals with the same transition function and acceptance are one state without
+   refinement, and the initial state's unfolding is composed from its temporal
+   conjuncts' obligations like any residual's (:meth:`_Progression.initial`).
 
 Transitions are never enumerated over 2^|AP|: the automaton keeps the reduced diagram
 of its classes' signatures as its transitions (:class:`common.ltlf.dfa.GuardDiagram`),

@@ -221,3 +221,32 @@ def test_cube_count_on_arrays_equals_the_count_of_paths(f: Formula) -> None:
     assert on_arrays == dfa.diagram.n_cubes()
     paths = sum(len(c) for q in dfa.states for c in dfa.diagram.paths(q, len(dfa.atoms)).values())
     assert on_arrays == paths
+
+
+@given(formulas(n_atoms=3, max_leaves=8))
+@settings(max_examples=200, deadline=None, derandomize=True)
+def test_initial_state_composed_from_its_obligations_is_its_unfolding(f: Formula) -> None:
+    from common.ltlf import compiler
+    from common.ltlf.end_values import prune_by_end_values
+    from common.ltlf.params import CompileLimits
+    from common.ltlf.semantics import nnf
+
+    atoms = ("a", "b", "c")
+    prog = compiler._Progression(atoms, compiler._Budget(CompileLimits()))
+    g = prune_by_end_values(nnf(f), atoms)
+    prog.declare_obligations(g)
+    prog.build_constraint()
+    assert prog.initial(g) == prog.unfold(g)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5])
+def test_conjunction_of_eventualities_under_an_invariant_is_minimal(n: int) -> None:
+    # Every state is a set of eventualities still pending (2^(n-1), plus the sink); the
+    # initial state is the residual that asks for all of them again.
+    text = " & ".join(["G p1", *(f"F p{i}" for i in range(2, n + 1))])
+    dfa = compile_ltlf(text)
+    assert dfa.n_states == 2 ** (n - 1) + 1
+    assert_minimal_and_complete(dfa)
+    f = parse(text)
+    for trace in itertools.product(all_symbols(dfa.atoms), repeat=2):
+        assert accepts(dfa, trace) == holds(f, trace)
