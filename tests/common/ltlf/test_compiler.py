@@ -203,3 +203,50 @@ def test_refinement_on_arrays_gives_the_same_automaton(f: Formula) -> None:
         compiler._VECTOR_MIN_NODES = old
     assert vectorised == plain
     assert_minimal_and_complete(vectorised)
+
+
+@given(formulas(n_atoms=4, max_leaves=9))
+@settings(max_examples=100, deadline=None, derandomize=True)
+def test_cube_count_on_arrays_equals_the_count_of_paths(f: Formula) -> None:
+    from common.ltlf import compiler
+
+    dfa = compile_ltlf(f)
+    assert dfa.diagram is not None
+    old = compiler._VECTOR_MIN_NODES
+    compiler._VECTOR_MIN_NODES = 1
+    try:
+        on_arrays = compiler._count_cubes(dfa.diagram)
+    finally:
+        compiler._VECTOR_MIN_NODES = old
+    assert on_arrays == dfa.diagram.n_cubes()
+    paths = sum(len(c) for q in dfa.states for c in dfa.diagram.paths(q, len(dfa.atoms)).values())
+    assert on_arrays == paths
+
+
+@given(formulas(n_atoms=3, max_leaves=8))
+@settings(max_examples=200, deadline=None, derandomize=True)
+def test_initial_state_composed_from_its_obligations_is_its_unfolding(f: Formula) -> None:
+    from common.ltlf import compiler
+    from common.ltlf.end_values import prune_by_end_values
+    from common.ltlf.params import CompileLimits
+    from common.ltlf.semantics import nnf
+
+    atoms = ("a", "b", "c")
+    prog = compiler._Progression(atoms, compiler._Budget(CompileLimits()))
+    g = prune_by_end_values(nnf(f), atoms)
+    prog.declare_obligations(g)
+    prog.build_constraint()
+    assert prog.initial(g) == prog.unfold(g)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5])
+def test_conjunction_of_eventualities_under_an_invariant_is_minimal(n: int) -> None:
+    # Every state is a set of eventualities still pending (2^(n-1), plus the sink); the
+    # initial state is the residual that asks for all of them again.
+    text = " & ".join(["G p1", *(f"F p{i}" for i in range(2, n + 1))])
+    dfa = compile_ltlf(text)
+    assert dfa.n_states == 2 ** (n - 1) + 1
+    assert_minimal_and_complete(dfa)
+    f = parse(text)
+    for trace in itertools.product(all_symbols(dfa.atoms), repeat=2):
+        assert accepts(dfa, trace) == holds(f, trace)
