@@ -56,6 +56,14 @@ class PerceptionParams(BaseModel):
     footprint_inner_fraction: float = Field(default=0.8, gt=0, le=1)
     footprint_depth_tolerance_m: float = Field(default=0.5, gt=0)
     footprint_max_radius_m: float = Field(default=1.5, gt=0)
+    #: Other detections of the frame (``common/scene/projection.py``): a box's depth is
+    #: taken beside the other boxes when enough of it lies there, and its columns that show
+    #: a detection standing in front give no surface point: one at least
+    #: ``footprint_occluder_gap_m`` nearer [m] whose box covers at least
+    #: ``footprint_occluder_overlap`` of the box's height. False: every box on its own.
+    footprint_occluders: bool = True
+    footprint_occluder_gap_m: float = Field(default=0.15, gt=0)
+    footprint_occluder_overlap: float = Field(default=0.25, gt=0, le=1)
     #: Only views whose detection projected this close [m] to the median of the views
     #: shape the footprint (``common/scene/fusion.py``): a depth taken from an occluder
     #: or from the wall behind lands a metre or more away; the projected centres of one

@@ -25,7 +25,13 @@ from common.scene.detections import FrameAnalysis
 from common.scene.fusion import Observation, Prototype, fuse
 from common.scene.labels import ROOM_TYPES, LabelMatcher, match_room_type
 from common.scene.params import PerceptionParams, VerificationParams
-from common.scene.projection import box_depth_m, project_box, surface_points
+from common.scene.projection import (
+    box_depth_beside_m,
+    box_depth_m,
+    occluders_of,
+    project_box,
+    surface_points,
+)
 from common.scene.rooms import RoomCluster, RoomSample, add_sample, rooms_of, sample_counts
 
 #: Room types that are not an answer (the VLM could not tell).
@@ -113,14 +119,12 @@ class SceneGraphBuilder:
         fused = low = no_depth = 0
         hit: set[int] = set()
         named: set[str] = set()  # categories reported at any confidence
-        for det in analysis.detections:
-            if det.confidence < p.min_confidence:
-                low += 1
-                name = self.matcher.canonical(det.label)
-                if name:
-                    named.add(name)
-                continue
-            z = box_depth_m(
+        boxes = [det.box_px for det in analysis.detections]
+        confident = [det.confidence >= p.min_confidence for det in analysis.detections]
+        depths = [
+            None
+            if not confident[i]
+            else box_depth_m(
                 depth_m,
                 det.box_px,
                 intrinsics,
@@ -128,6 +132,26 @@ class SceneGraphBuilder:
                 p.depth_max_m,
                 p.depth_box_inner_fraction,
             )
+            if not p.footprint_occluders
+            else box_depth_beside_m(
+                depth_m,
+                det.box_px,
+                [b for j, b in enumerate(boxes) if j != i and confident[j]],
+                intrinsics,
+                p.depth_min_m,
+                p.depth_max_m,
+                p.depth_box_inner_fraction,
+            )
+            for i, det in enumerate(analysis.detections)
+        ]
+        for index, det in enumerate(analysis.detections):
+            if det.confidence < p.min_confidence:
+                low += 1
+                name = self.matcher.canonical(det.label)
+                if name:
+                    named.add(name)
+                continue
+            z = depths[index]
             category = self.matcher.canonical(det.label)
             if category:
                 named.add(category)
@@ -148,6 +172,11 @@ class SceneGraphBuilder:
                 p.footprint_depth_tolerance_m,
                 p.depth_min_m,
                 p.depth_max_m,
+                ()
+                if not p.footprint_occluders
+                else occluders_of(
+                    index, boxes, depths, p.footprint_occluder_gap_m, p.footprint_occluder_overlap
+                ),
             )
             obs = Observation(category, x_m, y_m, det.confidence, surface or ((x_m, y_m),))
             self.prototypes, used = fuse(

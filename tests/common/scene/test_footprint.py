@@ -10,7 +10,7 @@ import pytest
 from common.msgs import CameraIntrinsics, Pose2D
 from common.polygon import polygon_distances
 from common.scene.fusion import Observation, fuse
-from common.scene.projection import surface_points
+from common.scene.projection import box_depth_beside_m, box_depth_m, occluders_of, surface_points
 
 K = CameraIntrinsics(width_px=160, height_px=120, fx_px=80.0, fy_px=80.0, cx_px=80.0, cy_px=60.0)
 
@@ -25,6 +25,53 @@ def test_surface_points_lie_on_the_visible_face_and_skip_the_wall_behind() -> No
     assert all(p[0] == pytest.approx(2.0) for p in pts)  # all on the face, none at 4 m
     ys = [p[1] for p in pts]
     assert max(ys) - min(ys) > 1.0  # they span the face's width (2 m wide at 2 m)
+
+
+def test_columns_showing_a_detected_object_in_front_give_no_surface_point() -> None:
+    """A desk's face 2.4 m ahead across columns 30..130; a chair detected in front of it,
+    at 2.0 m over columns 40..90 and the lower two thirds of the desk's box. Within the
+    0.5 m tolerance the chair's columns would pull the desk's footprint 0.4 m towards the
+    robot; as the chair's they give nothing, and the desk keeps its face."""
+    depth = np.full((120, 160), 5.0)
+    depth[20:100, 30:130] = 2.4
+    depth[45:100, 40:90] = 2.0  # the chair
+    pose = Pose2D(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+    desk, chair = (30.0, 20.0, 130.0, 100.0), (40.0, 45.0, 90.0, 100.0)
+    naive = surface_points(depth, desk, K, pose, 2.4, 7, 0.8, 0.5)
+    assert min(p[0] for p in naive) == pytest.approx(2.0)  # the chair, without the rule
+    occluders = occluders_of(0, [desk, chair], [2.4, 2.0], gap_m=0.15, overlap=0.25)
+    assert occluders == ((chair, 2.0),)
+    pts = surface_points(depth, desk, K, pose, 2.4, 7, 0.8, 0.5, occluders=occluders)
+    assert pts and all(p[0] == pytest.approx(2.4) for p in pts)
+    assert len(pts) < len(naive)
+    # The chair is not occluded by the desk behind it, nor is a lamp on the desk's top
+    # (its box covers a tenth of the desk's height) in front of the desk.
+    assert occluders_of(1, [desk, chair], [2.4, 2.0], 0.15, 0.25) == ()
+    lamp = (100.0, 12.0, 110.0, 28.0)
+    assert occluders_of(0, [desk, lamp], [2.4, 2.2], 0.15, 0.25) == ()
+
+
+def test_a_desk_mostly_behind_a_chair_takes_its_depth_from_its_uncovered_sides() -> None:
+    """The chair covers 70 % of the desk's box: the box's median is the chair's 1.0 m, so
+    the chair would not count as in front; from the desk's pixels beside the chair's box
+    the desk is at 1.6 m, the chair an occluder, and its columns give no desk point."""
+    depth = np.full((120, 160), 5.0)
+    depth[40:110, 20:140] = 1.6  # the desk
+    depth[30:110, 40:125] = 1.0  # the chair in front
+    desk, chair = (20.0, 40.0, 140.0, 110.0), (40.0, 30.0, 125.0, 110.0)
+    assert box_depth_m(depth, desk, K) == pytest.approx(1.0)
+    z_desk = box_depth_beside_m(depth, desk, [chair], K)
+    assert z_desk == pytest.approx(1.6)
+    z_chair = box_depth_beside_m(depth, chair, [desk], K)
+    assert z_chair == pytest.approx(1.0)  # the chair's own pixels above the desk's box
+    pose = Pose2D(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+    assert z_desk is not None and z_chair is not None
+    occluders = occluders_of(0, [desk, chair], [z_desk, z_chair], 0.15, 0.25)
+    pts = surface_points(depth, desk, K, pose, z_desk, 7, 0.8, 0.5, occluders=occluders)
+    assert pts and all(p[0] == pytest.approx(1.6) for p in pts)
+    # A box with nothing beside the others (a pillow inside the bed's box) keeps its own.
+    pillow = (60.0, 50.0, 80.0, 60.0)
+    assert box_depth_beside_m(depth, pillow, [chair], K) == box_depth_m(depth, pillow, K)
 
 
 def test_the_footprint_grows_with_views_and_ignores_outliers() -> None:
