@@ -25,6 +25,26 @@ def column_bearing_rad(u_px: float, intrinsics: CameraIntrinsics) -> float:
     return math.atan2(intrinsics.cx_px - u_px, intrinsics.fx_px)
 
 
+def _window(
+    shape: tuple[int, ...], box_px: Box, intrinsics: CameraIntrinsics, inner_fraction: float
+) -> tuple[int, int, int, int]:
+    """(r0, r1, c0, c1): the depth cells under the central ``inner_fraction`` of the box
+    (pixels of the transmitted image scaled to the depth's resolution; rows are 0, 1 for
+    a (W,) row), never empty."""
+    x0, y0, x1, y1 = box_px
+    cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
+    hw, hh = (x1 - x0) * inner_fraction / 2.0, (y1 - y0) * inner_fraction / 2.0
+    sx = shape[-1] / intrinsics.width_px
+    c0 = max(0, math.floor((cx - hw) * sx))
+    c1 = min(shape[-1], max(c0 + 1, math.ceil((cx + hw) * sx)))
+    if len(shape) == 1:
+        return 0, 1, c0, c1
+    sy = shape[0] / intrinsics.height_px
+    r0 = max(0, math.floor((cy - hh) * sy))
+    r1 = min(shape[0], max(r0 + 1, math.ceil((cy + hh) * sy)))
+    return r0, r1, c0, c1
+
+
 def box_depth_m(
     depth_m: npt.NDArray[np.floating],
     box_px: Box,
@@ -37,21 +57,10 @@ def box_depth_m(
     in [min_m, max_m]; ``None`` when there is none. ``depth_m`` is (H, W) or a (W,) row;
     it may have another resolution than the image (the box is scaled to it).
     ``inner_fraction`` keeps only the central part of the box on each axis."""
-    x0, y0, x1, y1 = box_px
-    cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
-    hw, hh = (x1 - x0) * inner_fraction / 2.0, (y1 - y0) * inner_fraction / 2.0
-    sx = depth_m.shape[-1] / intrinsics.width_px
-    c0 = max(0, math.floor((cx - hw) * sx))
-    c1 = min(depth_m.shape[-1], max(c0 + 1, math.ceil((cx + hw) * sx)))
-    if depth_m.ndim == 1:
-        values = depth_m[c0:c1]
-    elif depth_m.ndim == 2:
-        sy = depth_m.shape[0] / intrinsics.height_px
-        r0 = max(0, math.floor((cy - hh) * sy))
-        r1 = min(depth_m.shape[0], max(r0 + 1, math.ceil((cy + hh) * sy)))
-        values = depth_m[r0:r1, c0:c1]
-    else:
+    if depth_m.ndim not in (1, 2):
         raise ValueError(f"depth must be (H, W) or (W,), got shape {depth_m.shape}")
+    r0, r1, c0, c1 = _window(depth_m.shape, box_px, intrinsics, inner_fraction)
+    values = depth_m[c0:c1] if depth_m.ndim == 1 else depth_m[r0:r1, c0:c1]
     flat = np.asarray(values, dtype=np.float64).ravel()
     valid = flat[np.isfinite(flat) & (flat >= min_m) & (flat <= max_m)]
     if valid.size == 0:
@@ -164,15 +173,9 @@ def box_depth_beside_m(
     whole = box_depth_m(depth_m, box_px, intrinsics, min_m, max_m, inner_fraction)
     if whole is None or depth_m.ndim != 2 or not others:
         return whole
-    x0, y0, x1, y1 = box_px
-    cx, cy = (x0 + x1) / 2.0, (y0 + y1) / 2.0
-    hw, hh = (x1 - x0) * inner_fraction / 2.0, (y1 - y0) * inner_fraction / 2.0
+    r0, r1, c0, c1 = _window(depth_m.shape, box_px, intrinsics, inner_fraction)
     sx = depth_m.shape[1] / intrinsics.width_px
     sy = depth_m.shape[0] / intrinsics.height_px
-    c0 = max(0, math.floor((cx - hw) * sx))
-    c1 = min(depth_m.shape[1], max(c0 + 1, math.ceil((cx + hw) * sx)))
-    r0 = max(0, math.floor((cy - hh) * sy))
-    r1 = min(depth_m.shape[0], max(r0 + 1, math.ceil((cy + hh) * sy)))
     values = np.asarray(depth_m[r0:r1, c0:c1], dtype=np.float64)
     valid = np.isfinite(values) & (values >= min_m) & (values <= max_m)
     beside = valid.copy()
