@@ -112,6 +112,20 @@ def nearest_cell(
     return None
 
 
+def _segment_cells(
+    info: GridInfo, a: FloatArray, b: FloatArray
+) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+    """(rows, cols) of the samples of the segment a-b [m], every quarter cell, in order from
+    a (may lie beyond the grid)."""
+    res = info.resolution_m
+    n = max(2, math.ceil(float(np.hypot(*(b - a))) / (0.25 * res)) + 1)
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    pts = a[None, :] * (1 - t) + b[None, :] * t
+    col = np.floor((pts[:, 0] - info.origin_x_m) / res).astype(np.intp)
+    row = np.floor((pts[:, 1] - info.origin_y_m) / res).astype(np.intp)
+    return row, col
+
+
 def behind_obstacle(
     cells: npt.NDArray[np.int8], info: GridInfo, a: FloatArray, b: FloatArray
 ) -> bool:
@@ -120,15 +134,10 @@ def behind_obstacle(
     mapped room beyond). A point inside the obstacle itself (an object's position on its
     mapped furniture: only occupied or unknown cells after the first occupied one) is not
     behind it. Samples beyond the grid count as unknown."""
-    res = info.resolution_m
-    n = max(2, math.ceil(float(np.hypot(*(b - a))) / (0.25 * res)) + 1)
-    t = np.linspace(0.0, 1.0, n)[:, None]
-    pts = a[None, :] * (1 - t) + b[None, :] * t
-    col = np.floor((pts[:, 0] - info.origin_x_m) / res).astype(np.intp)
-    row = np.floor((pts[:, 1] - info.origin_y_m) / res).astype(np.intp)
+    row, col = _segment_cells(info, a, b)
     rows, cols = cells.shape
     inside = (row >= 0) & (col >= 0) & (row < rows) & (col < cols)
-    values = np.full(n, -1, dtype=np.int16)
+    values = np.full(row.size, -1, dtype=np.int16)
     values[inside] = cells[row[inside], col[inside]]
     hits = np.flatnonzero(values == OCCUPIED)
     return bool(hits.size) and bool((values[hits[0] :] == FREE).any())
@@ -137,12 +146,7 @@ def behind_obstacle(
 def segment_clear(mask: BoolArray, info: GridInfo, a: FloatArray, b: FloatArray) -> bool:
     """Whether every cell the segment a-b passes through is in ``mask`` (sampled every
     quarter cell)."""
-    res = info.resolution_m
-    n = max(2, math.ceil(float(np.hypot(*(b - a))) / (0.25 * res)) + 1)
-    t = np.linspace(0.0, 1.0, n)[:, None]
-    pts = a[None, :] * (1 - t) + b[None, :] * t
-    col = np.floor((pts[:, 0] - info.origin_x_m) / res).astype(np.intp)
-    row = np.floor((pts[:, 1] - info.origin_y_m) / res).astype(np.intp)
+    row, col = _segment_cells(info, a, b)
     rows, cols = mask.shape
     if row.min() < 0 or col.min() < 0 or row.max() >= rows or col.max() >= cols:
         return False

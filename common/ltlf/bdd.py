@@ -91,26 +91,11 @@ class Bdd:
         var, lo, hi = self.var, self.lo, self.hi
         vu, vw = var[u], var[w]
         if vu == vw:
-            v, r0, r1 = vu, self.and_(lo[u], lo[w]), self.and_(hi[u], hi[w])
+            r = self.mk(vu, self.and_(lo[u], lo[w]), self.and_(hi[u], hi[w]))
         elif vu < vw:
-            v, r0, r1 = vu, self.and_(lo[u], w), self.and_(hi[u], w)
+            r = self.mk(vu, self.and_(lo[u], w), self.and_(hi[u], w))
         else:
-            v, r0, r1 = vw, self.and_(u, lo[w]), self.and_(u, hi[w])
-        if r0 == r1:  # mk, inlined: the innermost step of the apply
-            r = r0
-        else:
-            k3 = v << 64 | r0 << 32 | r1
-            r = self._unique.get(k3)
-            if r is None:
-                r = len(var)
-                var.append(v)
-                lo.append(r0)
-                hi.append(r1)
-                self._unique[k3] = r
-                if r >= _MAX_NODES:
-                    raise MemoryError(f"{r} BDD nodes")
-                if r % self.grow_step == 0 and self.on_grow is not None:
-                    self.on_grow(r)
+            r = self.mk(vw, self.and_(u, lo[w]), self.and_(u, hi[w]))
         self._and[key] = r
         return r
 
@@ -128,26 +113,11 @@ class Bdd:
         var, lo, hi = self.var, self.lo, self.hi
         vu, vw = var[u], var[w]
         if vu == vw:
-            v, r0, r1 = vu, self.or_(lo[u], lo[w]), self.or_(hi[u], hi[w])
+            r = self.mk(vu, self.or_(lo[u], lo[w]), self.or_(hi[u], hi[w]))
         elif vu < vw:
-            v, r0, r1 = vu, self.or_(lo[u], w), self.or_(hi[u], w)
+            r = self.mk(vu, self.or_(lo[u], w), self.or_(hi[u], w))
         else:
-            v, r0, r1 = vw, self.or_(u, lo[w]), self.or_(u, hi[w])
-        if r0 == r1:
-            r = r0
-        else:
-            k3 = v << 64 | r0 << 32 | r1
-            r = self._unique.get(k3)
-            if r is None:
-                r = len(var)
-                var.append(v)
-                lo.append(r0)
-                hi.append(r1)
-                self._unique[k3] = r
-                if r >= _MAX_NODES:
-                    raise MemoryError(f"{r} BDD nodes")
-                if r % self.grow_step == 0 and self.on_grow is not None:
-                    self.on_grow(r)
+            r = self.mk(vw, self.or_(u, lo[w]), self.or_(u, hi[w]))
         self._or[key] = r
         return r
 

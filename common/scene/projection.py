@@ -170,9 +170,8 @@ def box_depth_beside_m(
     covered by the chair in front of it gets the desk's depth from its uncovered sides,
     not the chair's (then the chair is an occluder for :func:`surface_points`); a bed's
     pillows only remove pillow pixels. (H, W) depth only; a (W,) row uses the whole box."""
-    whole = box_depth_m(depth_m, box_px, intrinsics, min_m, max_m, inner_fraction)
-    if whole is None or depth_m.ndim != 2 or not others:
-        return whole
+    if depth_m.ndim != 2 or not others:
+        return box_depth_m(depth_m, box_px, intrinsics, min_m, max_m, inner_fraction)
     r0, r1, c0, c1 = _window(depth_m.shape, box_px, intrinsics, inner_fraction)
     sx = depth_m.shape[1] / intrinsics.width_px
     sy = depth_m.shape[0] / intrinsics.height_px
@@ -187,6 +186,8 @@ def box_depth_beside_m(
         if oc1 > oc0 and or1 > or0:
             beside[or0:or1, oc0:oc1] = False
     n_valid = int(valid.sum())
-    if n_valid == 0 or int(beside.sum()) < min_share * n_valid:
-        return whole
+    if n_valid == 0:
+        return None
+    if int(beside.sum()) < min_share * n_valid:
+        return _median(values[valid])  # box_depth_m's value, from the window read once
     return _median(values[beside])
