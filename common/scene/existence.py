@@ -21,6 +21,13 @@ cell does (Moravec & Elfes 1985), updated once per analysed keyframe:
   (no nearer surface hides it). The likelihood of a miss when the object is absent is
   taken as 1 (hallucinations are rare per frame and per category), so a miss divides
   the odds by 1 / (1 - p_d);
+- **named as a look-alike**: a detection of a look-alike category (``NEAR_CATEGORIES``,
+  the confusions a detector is known to make: a desk lamp for a floor lamp) fused into
+  a prototype within ``lookalike_radius_m`` of this one, and none of this category:
+  the detector looked at the spot and called it the other thing. ℓ += log(1 -
+  ``p_detect_near``) at any distance (the spot was in view, whole enough to be named).
+  Without it, a desk lamp named "floor lamp" twice among thirty sightings stays a
+  confirmed floor lamp while the robot dwells 0.6 m from it, nearer than a miss counts;
 - no evidence otherwise (out of view, occluded, or a same-category detection below the
   threshold: it may be this object).
 
@@ -37,11 +44,13 @@ Pure functions; positions in metres in the map frame, angles in radians.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 
 from common.msgs import CameraIntrinsics, Pose2D
+from common.scene.labels import NEAR_CATEGORIES
 from common.scene.params import VerificationParams
 
 
@@ -79,6 +88,31 @@ def miss_log_odds(z_m: float, params: VerificationParams) -> float:
     """The (negative) log-odds of a keyframe that saw the position at z-depth ``z_m`` and
     did not report the object."""
     return math.log(max(1e-6, 1.0 - detection_probability(z_m, params)))
+
+
+def lookalike_log_odds(params: VerificationParams) -> float:
+    """The (negative) log-odds of a keyframe that named the prototype's spot as a
+    look-alike category (module docstring)."""
+    return math.log(max(1e-6, 1.0 - params.p_detect_near))
+
+
+def named_as_lookalike(
+    category: str,
+    x_m: float,
+    y_m: float,
+    detected: Sequence[tuple[str, float, float]],
+    radius_m: float,
+) -> bool:
+    """Whether one of the keyframe's ``detected`` prototypes (category, x, y [m]) is of a
+    look-alike of ``category`` within ``radius_m`` of (x, y)."""
+    if radius_m <= 0.0:
+        return False
+    near = NEAR_CATEGORIES.get(category, ())
+    return any(
+        (c in near or category in NEAR_CATEGORIES.get(c, ()))
+        and math.hypot(x - x_m, y - y_m) <= radius_m
+        for c, x, y in detected
+    )
 
 
 def seen_depth_m(

@@ -20,6 +20,17 @@ Within the consistent views, a surface point must lie within ``support_radius_m`
 point of another view: one column of a view whose depth came from something in front
 is seen once, a face of the object again. With fewer than three views there is no
 majority: every view and every point counts.
+
+A box holds whatever stands in front of the object, beside it or behind it within the
+depth tolerance; when the detector also found that other object in the frame, its columns
+are left out (``projection.occluders_of``), but in a frame where it was missed they are
+taken for this object's (a chair tucked under a desk: the desk's footprint reached 0.35 m
+over the chair). So a surface point that lands within ``occluding_tolerance_m`` of the
+footprint of a mapped object of another category is left out too, unless this
+prototype's own position lies in that footprint (an object on top of another, the same
+object named twice, or the other's footprint still stretched over this one). The test is
+made each time the prototype is fused, against the objects mapped by then, so views taken
+before the chair was mapped are cleaned at the prototype's next sighting.
 """
 
 from __future__ import annotations
@@ -32,13 +43,16 @@ from statistics import median
 import numpy as np
 from scipy.spatial import cKDTree
 
-from common.polygon import convex_hull
+from common.polygon import convex_hull, polygon_distances
 
 #: Views (detection position and surface points) a prototype keeps for its footprint.
 MAX_VIEWS = 64
 
 #: A view: where the detection projected (x, y) [m] and its surface points [m].
 View = tuple[float, float, tuple[tuple[float, float], ...]]
+
+#: Footprints of other mapped objects (polygons [m]) whose points a view may hold.
+Occluding = Sequence[Sequence[tuple[float, float]]]
 
 
 @dataclass(frozen=True)
@@ -101,21 +115,69 @@ def footprint_of(
     return convex_hull(near)
 
 
+def _bounds(polygon: Sequence[tuple[float, float]]) -> tuple[float, float, float, float]:
+    xs = [v[0] for v in polygon]
+    ys = [v[1] for v in polygon]
+    return min(xs), min(ys), max(xs), max(ys)
+
+
+def without_occluded(
+    views: Sequence[View],
+    occluding: Occluding,
+    tolerance_m: float,
+    position: tuple[float, float],
+) -> list[View]:
+    """The views without their points within ``tolerance_m`` of an ``occluding``
+    footprint that does not contain ``position`` (module docstring)."""
+    if not occluding or not views:
+        return list(views)
+    points = [pt for v in views for pt in v[2]]
+    if not points:
+        return list(views)
+    xy = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    lo, hi = xy.min(axis=0) - tolerance_m, xy.max(axis=0) + tolerance_m
+    here = np.array([position], dtype=np.float64)
+    drop = np.zeros(len(points), dtype=bool)
+    for polygon in occluding:
+        if len(polygon) < 2:
+            continue
+        x0, y0, x1, y1 = _bounds(polygon)
+        if x1 < lo[0] or x0 > hi[0] or y1 < lo[1] or y0 > hi[1]:
+            continue
+        if polygon_distances(here, polygon)[0] == 0.0:
+            continue  # this prototype stands in it (on top of it, or the same object)
+        drop |= polygon_distances(xy, polygon) <= tolerance_m
+    if not drop.any():
+        return list(views)
+    out: list[View] = []
+    i = 0
+    for x, y, pts in views:
+        keep = ~drop[i : i + len(pts)]
+        out.append((x, y, tuple(pt for pt, ok in zip(pts, keep, strict=True) if ok)))
+        i += len(pts)
+    return out
+
+
 def consistent_footprint(
     views: Sequence[View],
     max_radius_m: float,
     inlier_radius_m: float,
     support_radius_m: float = 0.35,
+    occluding: Occluding = (),
+    occluding_tolerance_m: float = 0.1,
 ) -> tuple[tuple[float, float], ...]:
     """The footprint from the views that agree (module docstring): the hull of the surface
     points of the views within ``inlier_radius_m`` of the median view position, each
     within ``max_radius_m`` of that median and, from three views on, within
     ``support_radius_m`` of a point of another view (one column's depth taken from
     something in front is seen once; a face of the object, again); with fewer than three
-    views, of all views."""
+    views, of all views. Points on an ``occluding`` footprint (within
+    ``occluding_tolerance_m``) that does not contain the median view position are left
+    out first."""
     if not views:
         return ()
     mx, my = median(v[0] for v in views), median(v[1] for v in views)
+    views = without_occluded(views, occluding, occluding_tolerance_m, (mx, my))
     if len(views) < 3:
         return footprint_of([p for v in views for p in v[2]], mx, my, max_radius_m)
     kept = [v for v in views if math.hypot(v[0] - mx, v[1] - my) <= inlier_radius_m]
@@ -143,11 +205,13 @@ def fuse(
     footprint_max_radius_m: float = 1.5,
     initial_log_odds: float = 0.0,
     inlier_radius_m: float = 0.8,
+    occluding: Occluding = (),
+    occluding_tolerance_m: float = 0.1,
 ) -> tuple[tuple[Prototype, ...], int]:
     """The prototypes after ``obs`` and the id of the prototype it went to (``next_id``
     when it started a new one, with belief ``initial_log_odds``). The footprint is that of
-    the consistent views (:func:`consistent_footprint`); the belief is the caller's (once
-    per keyframe)."""
+    the consistent views (:func:`consistent_footprint`, with the ``occluding`` footprints
+    of the other mapped objects); the belief is the caller's (once per keyframe)."""
     view: View = (obs.x_m, obs.y_m, obs.surface)
     index = nearest_same_category(prototypes, obs, merge_radius_m)
     if index is None:
@@ -157,7 +221,13 @@ def fuse(
             obs.x_m,
             obs.y_m,
             obs.confidence,
-            footprint=consistent_footprint((view,), footprint_max_radius_m, inlier_radius_m),
+            footprint=consistent_footprint(
+                (view,),
+                footprint_max_radius_m,
+                inlier_radius_m,
+                occluding=occluding,
+                occluding_tolerance_m=occluding_tolerance_m,
+            ),
             log_odds=initial_log_odds,
             views=(view,),
         )
@@ -171,7 +241,13 @@ def fuse(
         y_m=(proto.y_m * n + obs.y_m) / (n + 1),
         confidence=max(proto.confidence, obs.confidence),
         times_seen=n + 1,
-        footprint=consistent_footprint(views, footprint_max_radius_m, inlier_radius_m),
+        footprint=consistent_footprint(
+            views,
+            footprint_max_radius_m,
+            inlier_radius_m,
+            occluding=occluding,
+            occluding_tolerance_m=occluding_tolerance_m,
+        ),
         views=views,
     )
     out = list(prototypes)

@@ -64,6 +64,14 @@ class PerceptionParams(BaseModel):
     footprint_occluders: bool = True
     footprint_occluder_gap_m: float = Field(default=0.15, gt=0)
     footprint_occluder_overlap: float = Field(default=0.25, gt=0, le=1)
+    #: Mapped objects in a box (``common/scene/fusion.py``): a surface point within
+    #: ``footprint_mapped_tolerance_m`` [m] of the footprint of a prototype of another
+    #: category seen at least ``footprint_mapped_min_seen`` times is that object's (it was
+    #: not detected in this frame but is in the graph), unless the prototype stands in
+    #: that footprint. False: only the frame's own boxes.
+    footprint_mapped_occluders: bool = True
+    footprint_mapped_min_seen: int = Field(default=2, ge=1)
+    footprint_mapped_tolerance_m: float = Field(default=0.1, ge=0)
     #: Only views whose detection projected this close [m] to the median of the views
     #: shape the footprint (``common/scene/fusion.py``): a depth taken from an occluder
     #: or from the wall behind lands a metre or more away; the projected centres of one
@@ -137,6 +145,10 @@ class VerificationParams(BaseModel):
     full_view_m: float = Field(default=1.5, gt=0)
     fov_margin_deg: float = Field(default=5.0, ge=0)
     occlusion_tolerance_m: float = Field(default=0.4, ge=0)
+    #: A detection of a look-alike category (``common/scene/labels.NEAR_CATEGORIES``)
+    #: fused within this distance [m] of a prototype counts as a miss for it, at any
+    #: distance from the camera (0: off).
+    lookalike_radius_m: float = Field(default=0.5, ge=0)
     #: Log-odds are kept within ±this (a long-seen object can still be doubted).
     log_odds_limit: float = Field(default=6.0, gt=0)
     #: Belief at or above which a prototype is confirmed ...

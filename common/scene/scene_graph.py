@@ -144,6 +144,17 @@ class SceneGraphBuilder:
             )
             for i, det in enumerate(analysis.detections)
         ]
+        mapped = (
+            [
+                (proto.category, proto.footprint)
+                for proto in self.prototypes
+                if not proto.retired
+                and len(proto.footprint) >= 2
+                and proto.times_seen >= p.footprint_mapped_min_seen
+            ]
+            if p.footprint_occluders and p.footprint_mapped_occluders
+            else []
+        )
         for index, det in enumerate(analysis.detections):
             if det.confidence < p.min_confidence:
                 low += 1
@@ -187,6 +198,8 @@ class SceneGraphBuilder:
                 p.footprint_max_radius_m,
                 start,
                 p.footprint_inlier_radius_m,
+                [fp for c, fp in mapped if c != category],
+                p.footprint_mapped_tolerance_m,
             )
             if used == self._next_object_id:
                 self._next_object_id += 1
@@ -224,6 +237,7 @@ class SceneGraphBuilder:
         out: list[Prototype] = []
         missed = retired = 0
         floor = existence.logit(v.retire_below)
+        detected = [(o.category, o.x_m, o.y_m) for o in self.prototypes if o.object_id in hit]
         for o in self.prototypes:
             if o.retired:
                 out.append(o)
@@ -232,14 +246,20 @@ class SceneGraphBuilder:
             elif o.category in named:
                 out.append(o)  # a same-category detection, maybe below the threshold
             else:
-                z = existence.seen_depth_m(
-                    o.x_m, o.y_m, pose, depth_m, intrinsics, camera_height_m, v
-                )
-                if z is None:
-                    out.append(o)
-                    continue
+                if existence.named_as_lookalike(
+                    o.category, o.x_m, o.y_m, detected, v.lookalike_radius_m
+                ):
+                    evidence = existence.lookalike_log_odds(v)
+                else:
+                    z = existence.seen_depth_m(
+                        o.x_m, o.y_m, pose, depth_m, intrinsics, camera_height_m, v
+                    )
+                    if z is None:
+                        out.append(o)
+                        continue
+                    evidence = existence.miss_log_odds(z, v)
                 missed += 1
-                log_odds = existence.clip(o.log_odds + existence.miss_log_odds(z, v), v)
+                log_odds = existence.clip(o.log_odds + evidence, v)
                 gone = v.retire and log_odds < floor
                 retired += gone
                 out.append(replace(o, log_odds=log_odds, misses=o.misses + 1, retired=gone))

@@ -128,3 +128,40 @@ def test_retirement_can_be_switched_off() -> None:
         builder.add_keyframe(Pose2D(x_m=0.5, y_m=0.0, yaw_rad=0.0), NOTHING, _depth(4.0), K)
     (fridge,) = builder.prototypes
     assert not fridge.retired and builder.belief(fridge) < V.retire_below
+
+
+def _lamp_seen(builder: SceneGraphBuilder, label: str, z: float) -> None:
+    """A lamp straight ahead of a robot at the origin at z-depth ``z``, named ``label``."""
+    analysis = FrameAnalysis("bedroom", (ImageDetection(label, BOX, 0.9),))
+    builder.add_keyframe(Pose2D(x_m=0.0, y_m=0.0, yaw_rad=0.0), analysis, _depth(z), K)
+
+
+def test_a_lookalike_name_at_the_spot_counts_against_the_other_category() -> None:
+    """A desk lamp seen many times is named "floor lamp" twice (a look-alike the detector
+    confuses): the floor lamp is confirmed by the second name, and then doubted as the
+    robot dwells 0.6 m from the spot and the detector calls it a desk lamp again, nearer
+    than an ordinary miss counts. Without the rule it stays confirmed."""
+    vocab = ["desk lamp", "floor lamp"]
+    for radius, doubted in ((0.5, True), (0.0, False)):
+        builder = SceneGraphBuilder(
+            PerceptionParams(), vocab, V.model_copy(update={"lookalike_radius_m": radius})
+        )
+        for _ in range(6):
+            _lamp_seen(builder, "desk lamp", 2.0)
+        _lamp_seen(builder, "floor lamp", 2.0)
+        _lamp_seen(builder, "floor lamp", 2.0)
+        (floor,) = [p for p in builder.prototypes if p.category == "floor lamp"]
+        assert builder.belief(floor) >= V.confirm_at
+        for _ in range(2):
+            _lamp_seen(builder, "desk lamp", 0.6)
+        (floor,) = [p for p in builder.prototypes if p.category == "floor lamp"]
+        (desk,) = [p for p in builder.prototypes if p.category == "desk lamp"]
+        assert (builder.belief(floor) < V.confirm_at) is doubted
+        assert builder.belief(desk) >= V.confirm_at
+
+
+def test_a_lookalike_elsewhere_or_another_category_is_no_evidence() -> None:
+    """A desk lamp 1 m away from the floor lamp, or a chair at its spot, says nothing."""
+    assert existence.named_as_lookalike("floor lamp", 2.0, 0.0, [("desk lamp", 2.3, 0.2)], 0.5)
+    assert not existence.named_as_lookalike("floor lamp", 2.0, 0.0, [("desk lamp", 3.0, 0.0)], 0.5)
+    assert not existence.named_as_lookalike("floor lamp", 2.0, 0.0, [("chair", 2.0, 0.0)], 0.5)

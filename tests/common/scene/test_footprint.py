@@ -128,3 +128,47 @@ def test_one_column_seen_once_in_front_of_the_object_does_not_stretch_the_footpr
     (lamp,) = protos
     assert max(y for _, y in lamp.footprint) < 12.8
     assert polygon_distances(np.array([[7.53, 13.62]]), lamp.footprint)[0] > 0.75
+
+
+def _desk_views_with_a_tucked_chair(
+    occluding: tuple[tuple[tuple[float, float], ...], ...],
+) -> tuple[tuple[float, float], ...]:
+    """The desk of dev house_01 (x 13.75..14.19, y 11.92..13.18) seen four times from the
+    north; in each view the box also held the chair beside it (x 14.09..14.60, not
+    detected in those frames): a point at x 14.5-14.54, within the depth tolerance."""
+    protos: tuple = ()  # type: ignore[type-arg]
+    for i in range(4):
+        face = (
+            (13.81, 13.1 - 0.01 * i),
+            (14.16, 13.13),
+            (14.13, 12.77),
+            (13.84, 12.72),
+            (14.52 + 0.01 * i, 12.76),
+        )
+        obs = Observation("desk", 14.1, 12.8, 0.9, face)
+        protos, _ = fuse(protos, obs, 2.5, i, occluding=occluding, occluding_tolerance_m=0.1)
+    (desk,) = protos
+    return desk.footprint
+
+
+def test_points_on_a_mapped_object_of_another_category_leave_the_footprint() -> None:
+    """The chair is in the graph (its hull from its own views); the desk's points on it
+    are the chair's, and the desk's footprint stays on the desk (0.35 m over it before)."""
+    chair = ((14.1, 12.33), (14.6, 12.33), (14.6, 12.75), (14.1, 12.75))
+    blind = _desk_views_with_a_tucked_chair(())
+    assert max(x for x, _ in blind) > 14.5  # the chair's point stretches the desk
+    seen = _desk_views_with_a_tucked_chair((chair,))
+    assert max(x for x, _ in seen) < 14.2
+    assert (13.81, 13.1) in seen and (14.16, 13.13) in seen  # the desk's own face stays
+
+
+def test_an_object_standing_in_another_keeps_its_points() -> None:
+    """A laptop on the desk lies inside the desk's footprint: its points are its own, not
+    the desk's, so the desk's footprint does not take them away."""
+    desk = ((13.75, 11.92), (14.19, 11.92), (14.19, 13.18), (13.75, 13.18))
+    face = ((13.9, 12.4), (14.1, 12.4), (14.1, 12.6))
+    protos: tuple = ()  # type: ignore[type-arg]
+    for i in range(3):
+        obs = Observation("laptop", 14.0, 12.5, 0.9, face)
+        protos, _ = fuse(protos, obs, 2.5, i, occluding=(desk,), occluding_tolerance_m=0.1)
+    assert set(protos[0].footprint) == set(face)

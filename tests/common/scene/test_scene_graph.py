@@ -105,3 +105,37 @@ def test_paper_room_rule_keeps_single_keyframe_rooms() -> None:
         Pose2D(x_m=0, y_m=0, yaw_rad=0), FrameAnalysis("unknown", ()), _depth(1.0), K
     )
     assert len(builder.rooms) == 1
+
+
+def _sofa_behind_an_undetected_chair(params: PerceptionParams) -> SceneGraphBuilder:
+    """A chair 2.0 m ahead on the right (columns 200..260) detected in two keyframes, then
+    a sofa 2.3 m ahead whose box (columns 100..260) also holds the chair, which the
+    detector missed in that frame (its columns are within the depth tolerance)."""
+    builder = SceneGraphBuilder(params, VOCAB)
+    pose = Pose2D(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+    chair_box = (200.0, 120.0, 260.0, 220.0)
+    depth = np.full((240, 320), 6.0, dtype=np.float32)
+    depth[120:220, 200:260] = 2.0
+    for _ in range(2):
+        builder.add_keyframe(
+            pose, FrameAnalysis("living room", (ImageDetection("chair", chair_box, 0.9),)), depth, K
+        )
+    depth[80:220, 100:200] = 2.3
+    sofa_box = (100.0, 80.0, 260.0, 220.0)
+    builder.add_keyframe(
+        pose, FrameAnalysis("living room", (ImageDetection("sofa", sofa_box, 0.9),)), depth, K
+    )
+    return builder
+
+
+def test_a_mapped_object_missed_in_a_frame_does_not_widen_another_footprint() -> None:
+    chair_side_y = -2.0 * (200.0 - K.cx_px) / K.fx_px  # the chair's nearest column [m]
+    on = _sofa_behind_an_undetected_chair(PerceptionParams())
+    off = _sofa_behind_an_undetected_chair(PerceptionParams(footprint_mapped_occluders=False))
+    for builder in (on, off):
+        assert [p.category for p in builder.prototypes] == ["chair", "sofa"]
+    (sofa_off,) = [p for p in off.prototypes if p.category == "sofa"]
+    (sofa_on,) = [p for p in on.prototypes if p.category == "sofa"]
+    assert min(y for _, y in sofa_off.footprint) < chair_side_y - 0.1  # over the chair
+    assert min(y for _, y in sofa_on.footprint) > chair_side_y - 0.1  # the sofa's face
+    assert all(x == pytest.approx(2.3, abs=0.05) for x, _ in sofa_on.footprint)
