@@ -158,6 +158,38 @@ def without_occluded(
     return out
 
 
+def main_group(views: Sequence[View], link_m: float) -> list[View]:
+    """The views of the largest group of view positions chained within ``link_m`` [m] of
+    each other (ties: the group of the earliest view). Eq. 4 merges a detection into a
+    prototype 2.5 m away, so two arm chairs 2.3 m apart, each seen twice, make one
+    prototype whose median lies between them; the footprint of both would be a hull
+    spanning the gap, and the robot standing between them 1.1 m from each was credited."""
+    n = len(views)
+    if n < 2:
+        return list(views)
+    xy = np.array([[v[0], v[1]] for v in views], dtype=np.float64)
+    group = list(range(n))
+
+    def root(i: int) -> int:
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    for i, j in cKDTree(xy).query_pairs(link_m):
+        a, b = root(i), root(j)
+        if a != b:
+            group[max(a, b)] = min(a, b)
+    roots = [root(i) for i in range(n)]
+    if len(set(roots)) == 1:
+        return list(views)
+    sizes: dict[int, int] = {}
+    for r in roots:
+        sizes[r] = sizes.get(r, 0) + 1
+    best = max(sizes, key=lambda r: (sizes[r], -r))  # roots are their group's first view
+    return [v for v, r in zip(views, roots, strict=True) if r == best]
+
+
 def consistent_footprint(
     views: Sequence[View],
     max_radius_m: float,
@@ -171,11 +203,13 @@ def consistent_footprint(
     within ``max_radius_m`` of that median and, from three views on, within
     ``support_radius_m`` of a point of another view (one column's depth taken from
     something in front is seen once; a face of the object, again); with fewer than three
-    views, of all views. Points on an ``occluding`` footprint (within
-    ``occluding_tolerance_m``) that does not contain the median view position are left
-    out first."""
+    views, of all views. Only the views of the main group count (:func:`main_group`:
+    two instances merged by eq. 4's 2.5 m radius are not one footprint). Points on an
+    ``occluding`` footprint (within ``occluding_tolerance_m``) that does not contain the
+    median view position are left out first."""
     if not views:
         return ()
+    views = main_group(views, 2.0 * inlier_radius_m)
     mx, my = median(v[0] for v in views), median(v[1] for v in views)
     views = without_occluded(views, occluding, occluding_tolerance_m, (mx, my))
     if len(views) < 3:

@@ -172,3 +172,18 @@ def test_an_object_standing_in_another_keeps_its_points() -> None:
         obs = Observation("laptop", 14.0, 12.5, 0.9, face)
         protos, _ = fuse(protos, obs, 2.5, i, occluding=(desk,), occluding_tolerance_m=0.1)
     assert set(protos[0].footprint) == set(face)
+
+
+def test_two_instances_merged_by_eq4_do_not_share_one_footprint() -> None:
+    """Two arm chairs 2.3 m apart (dev house_03), each seen twice, are one prototype by
+    eq. 4's 2.5 m radius; its footprint is the first chair's, not a hull across the gap
+    in which a robot 1.1 m from both would be within r_visit."""
+    east = ((4.8, 2.3), (4.8, 2.8), (5.2, 2.88))
+    west = ((2.43, 2.85), (2.69, 2.15), (2.5, 2.5))
+    protos: tuple = ()  # type: ignore[type-arg]
+    for i, (x, face) in enumerate(((4.88, east), (4.9, east), (2.6, west), (2.55, west))):
+        protos, _ = fuse(protos, Observation("arm chair", x, 2.6, 0.9, face), 2.5, i)
+    (chair,) = protos
+    assert chair.times_seen == 4 and 3.5 < chair.x_m < 4.0  # eq. 4 as the paper has it
+    assert min(x for x, _ in chair.footprint) >= 4.8
+    assert polygon_distances(np.array([[3.68, 3.5]]), chair.footprint)[0] > 0.75
