@@ -260,7 +260,7 @@ class TrueMap:
                 axis=1,
             )
             near = polygon_distances(pts, obj.footprint) <= radius_m
-            near[near] = walls.clear(pts[near], (obj.x_m, obj.y_m))
+            near[near] = walls.clear(pts[near], self.house.sight_point(obj))
             out[rr.ravel()[near], cc.ravel()[near]] = True
         return out
 

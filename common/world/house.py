@@ -179,6 +179,25 @@ class House:
         """The wall cells with the grid's geometry (:mod:`common.world.sight`)."""
         return Walls(self.walls, self.origin_x_m, self.origin_y_m, self.resolution_m)
 
+    def sight_point(self, obj: WorldObject, max_m: float = 0.3) -> Point:
+        """The end of a line of sight to ``obj`` (:mod:`common.world.sight`): its centre,
+        or, when the centre lies in a wall cell (a wall-mounted television or painting,
+        its back on the wall line, drawn into the wall's thickness), the first point out
+        of the wall cells along the direction its front faces, at most ``max_m`` [m] away.
+        Without it no line of sight reached such an object: the judge could never credit
+        a robot standing in front of a wall-mounted television."""
+        row, col = self.cell_of(obj.x_m, obj.y_m)
+        if not self.in_grid(row, col) or not self.walls[row, col]:
+            return (obj.x_m, obj.y_m)
+        step = self.resolution_m / 4.0
+        dx, dy = math.cos(obj.yaw_rad), math.sin(obj.yaw_rad)
+        for i in range(1, math.ceil(max_m / step) + 1):
+            x, y = obj.x_m + i * step * dx, obj.y_m + i * step * dy
+            r, c = self.cell_of(x, y)
+            if self.in_grid(r, c) and not self.walls[r, c]:
+                return (x, y)
+        return (obj.x_m, obj.y_m)
+
     def cell_of(self, x_m: float, y_m: float) -> tuple[int, int]:
         """(row, col) of the cell containing (x, y); may lie outside the grid."""
         col = math.floor((x_m - self.origin_x_m) / self.resolution_m)

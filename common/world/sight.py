@@ -4,7 +4,9 @@
 physically: a spot 0.7 m from a microwave through the kitchen wall is near it by
 distance, not by any reading a user would accept. The ground-truth judge and the
 benchmark's choice of reachable categories therefore count a point as near an object
-only when the segment from the point to the object's centre crosses no wall cell.
+only when the segment from the point to the object's centre crosses no wall cell (for
+an object whose centre lies in a wall cell, a wall-mounted television, the first point
+in front of it: ``House.sight_point``).
 Furniture does not block: objects stand on counters and tables. Lengths in metres.
 """
 

@@ -214,7 +214,7 @@ class SimBridgeService:
             return summary.model_copy(update={"end_reason": robot_reason})
         params = JudgeParams(r_visit_m=self.settings.mission.r_visit_m)
         house = self.sim.house
-        objects = [TrueObject(o.category, o.footprint, (o.x_m, o.y_m)) for o in house.objects]
+        objects = [TrueObject(o.category, o.footprint, house.sight_point(o)) for o in house.objects]
         estimated = [
             EstimatedObject(o.category, o.x_m, o.y_m)
             for o in (self._scene.objects if self._scene is not None else ())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -119,3 +120,24 @@ def test_a_door_on_a_wall_through_cell_centres_is_open() -> None:
             assert not house.occupancy[r, c - 3 : c + 4].any(), f"x = {x}: closed at y = {y:.2f}"
         r, c = house.cell_of(x, 0.5)
         assert house.occupancy[r, c]  # the wall beside the door stays
+
+
+DEV = Path(__file__).resolve().parents[4] / "shared" / "data" / "procthor" / "dev"
+
+
+@pytest.mark.skipif(not DEV.is_dir(), reason="the development houses are not beside the project")
+def test_a_wall_mounted_television_is_in_sight_from_its_front_only() -> None:
+    """Dev house_11's living-room television hangs on a wall, its centre inside the wall's
+    cells: a line of sight to the centre crossed a wall from everywhere, so the judge
+    never credited a robot 0.55 m in front of it. The sight point is on its front side."""
+    house = load_house(DEV / "house_11.json")
+    (tv,) = [o for o in house.objects if o.category == "television" and o.x_m < 7.0]
+    walls = house.wall_cells()
+    front, behind = np.array([[6.2, 22.8]]), np.array([[7.3, 22.2]])
+    assert not walls.clear(front, (tv.x_m, tv.y_m))[0]  # the centre is in the wall
+    point = house.sight_point(tv)
+    assert walls.clear(front, point)[0] and not walls.clear(behind, point)[0]
+    assert tv.distance_to(6.2, 22.8) < 0.75
+    # An object whose centre is clear keeps it.
+    sofa = next(o for o in house.objects if o.category == "sofa")
+    assert house.sight_point(sofa) == (sofa.x_m, sofa.y_m)
