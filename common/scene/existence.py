@@ -7,7 +7,11 @@ log-odds ℓ = log(P(real) / P(not real)) of a binary Bayes filter, as an occupa
 cell does (Moravec & Elfes 1985), updated once per analysed keyframe:
 
 - **hit**: a detection of its category above the threshold fused into it:
-  ℓ += ``hit_log_odds`` (a new prototype starts at logit(``first_belief``));
+  ℓ += ``hit_log_odds`` (a new prototype starts at logit(``first_belief``)) when the
+  detection lies within ``hit_radius_m`` of the prototype's footprint, else
+  ``far_hit_log_odds``: eq. 4 merges detections up to 2.5 m apart, and two
+  hallucinations of one category anywhere in a room (a VLM's room-typical "arm chair"
+  in a bedroom, twice in a few seconds) are not rare; the same place again is;
 - **miss**: the camera saw the prototype's position and reported no detection of its
   category at any confidence: ℓ += log(1 - p_d(z)), p_d(z) = ``p_detect_near``
   exp(-max(0, z - ``detect_near_m``) / ``detect_scale_m``), z the z-depth [m] of the
@@ -88,6 +92,12 @@ def miss_log_odds(z_m: float, params: VerificationParams) -> float:
     """The (negative) log-odds of a keyframe that saw the position at z-depth ``z_m`` and
     did not report the object."""
     return math.log(max(1e-6, 1.0 - detection_probability(z_m, params)))
+
+
+def hit_log_odds(gap_m: float, params: VerificationParams) -> float:
+    """The log-odds of a detection fused into a prototype ``gap_m`` [m] from its
+    footprint (module docstring)."""
+    return params.hit_log_odds if gap_m <= params.hit_radius_m else params.far_hit_log_odds
 
 
 def lookalike_log_odds(params: VerificationParams) -> float:

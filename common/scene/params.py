@@ -129,6 +129,10 @@ class VerificationParams(BaseModel):
     #: a hallucination of the same category at the same place again being rare
     #: (p_fa ~ 0.05 per look), so one more detection confirms.
     hit_log_odds: float = Field(default=2.0, ge=0)
+    #: ... when the detection lies within this distance [m] of the prototype's footprint;
+    #: a detection merged from farther (eq. 4 merges up to 2.5 m) adds ``far_hit_log_odds``.
+    hit_radius_m: float = Field(default=0.75, gt=0)
+    far_hit_log_odds: float = Field(default=0.0, ge=0)
     #: p_d near: a VLM reports a real object in full view above the threshold about half
     #: the time once occlusion by furniture, partial views and low confidences are counted
     #: (a desk behind its chair); a larger value retires real but shy objects.

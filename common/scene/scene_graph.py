@@ -13,6 +13,7 @@ position without one; prototypes below the floor are retired. No I/O: the node f
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
 
@@ -20,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from common.msgs import CameraIntrinsics, Header, ObjectNode, Pose2D, RoomNode, SceneGraph
+from common.polygon import polygon_distances
 from common.scene import existence
 from common.scene.detections import FrameAnalysis
 from common.scene.fusion import Observation, Prototype, fuse
@@ -117,7 +119,7 @@ class SceneGraphBuilder:
         v = self.verification
         start = existence.initial_log_odds(v) if v is not None else 0.0
         fused = low = no_depth = 0
-        hit: set[int] = set()
+        hit: dict[int, float] = {}  # prototype id -> nearest detection to its footprint [m]
         named: set[str] = set()  # categories reported at any confidence
         boxes = [det.box_px for det in analysis.detections]
         confident = [det.confidence >= p.min_confidence for det in analysis.detections]
@@ -190,6 +192,7 @@ class SceneGraphBuilder:
                 ),
             )
             obs = Observation(category, x_m, y_m, det.confidence, surface or ((x_m, y_m),))
+            before = {o.object_id: o for o in self.prototypes}
             self.prototypes, used = fuse(
                 self.prototypes,
                 obs,
@@ -204,7 +207,8 @@ class SceneGraphBuilder:
             if used == self._next_object_id:
                 self._next_object_id += 1
             else:
-                hit.add(used)
+                gap = _gap_m(before[used], x_m, y_m)
+                hit[used] = min(gap, hit.get(used, gap))
             fused += 1
         missed = retired = 0
         if v is not None:
@@ -225,7 +229,7 @@ class SceneGraphBuilder:
     def _update_belief(
         self,
         v: VerificationParams,
-        hit: set[int],
+        hit: dict[int, float],
         named: set[str],
         pose: Pose2D,
         depth_m: npt.NDArray[np.floating],
@@ -242,7 +246,8 @@ class SceneGraphBuilder:
             if o.retired:
                 out.append(o)
             elif o.object_id in hit:
-                out.append(replace(o, log_odds=existence.clip(o.log_odds + v.hit_log_odds, v)))
+                gain = existence.hit_log_odds(hit[o.object_id], v)
+                out.append(replace(o, log_odds=existence.clip(o.log_odds + gain, v)))
             elif o.category in named:
                 out.append(o)  # a same-category detection, maybe below the threshold
             else:
@@ -341,3 +346,11 @@ class SceneGraphBuilder:
         )
         self._nodes = (self.prototypes, self.rooms, objects, rooms)
         return SceneGraph(header=header, objects=objects, rooms=rooms, related=dict(self.related))
+
+
+def _gap_m(proto: Prototype, x_m: float, y_m: float) -> float:
+    """Distance [m] from a detection's position to the prototype it merged into: to its
+    footprint, or to its position when it has none."""
+    if len(proto.footprint) >= 2:
+        return float(polygon_distances(np.array([[x_m, y_m]]), proto.footprint)[0])
+    return math.hypot(x_m - proto.x_m, y_m - proto.y_m)

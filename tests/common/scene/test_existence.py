@@ -165,3 +165,22 @@ def test_a_lookalike_elsewhere_or_another_category_is_no_evidence() -> None:
     assert existence.named_as_lookalike("floor lamp", 2.0, 0.0, [("desk lamp", 2.3, 0.2)], 0.5)
     assert not existence.named_as_lookalike("floor lamp", 2.0, 0.0, [("desk lamp", 3.0, 0.0)], 0.5)
     assert not existence.named_as_lookalike("floor lamp", 2.0, 0.0, [("chair", 2.0, 0.0)], 0.5)
+
+
+def test_a_second_detection_far_from_the_footprint_does_not_confirm() -> None:
+    """Two "sofa" detections 2 m apart in one room merge by eq. 4 (2.5 m) but are not the
+    same object seen again (a room-typical hallucination twice): no confirmation. Seen
+    again where its footprint is (the first view's: the two views are no group), it is
+    confirmed."""
+    pose = Pose2D(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+    left, right = (60.0, 60.0, 90.0, 200.0), (230.0, 60.0, 260.0, 200.0)
+    builder = SceneGraphBuilder(PerceptionParams(), VOCAB, V)
+    for box in (left, right):
+        analysis = FrameAnalysis("living room", (ImageDetection("sofa", box, 0.9),))
+        builder.add_keyframe(pose, analysis, _depth(2.5), K)
+    (sofa,) = builder.prototypes
+    assert sofa.times_seen == 2 and builder.belief(sofa) < V.confirm_at
+    analysis = FrameAnalysis("living room", (ImageDetection("sofa", left, 0.9),))
+    builder.add_keyframe(pose, analysis, _depth(2.5), K)
+    (sofa,) = builder.prototypes
+    assert builder.belief(sofa) >= V.confirm_at
