@@ -41,6 +41,8 @@ from dataclasses import dataclass, field, replace
 from statistics import median
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from common.polygon import convex_hull, polygon_distances
@@ -168,26 +170,16 @@ def main_group(views: Sequence[View], link_m: float) -> list[View]:
     if n < 2:
         return list(views)
     xy = np.array([[v[0], v[1]] for v in views], dtype=np.float64)
-    group = list(range(n))
-
-    def root(i: int) -> int:
-        while group[i] != i:
-            group[i] = group[group[i]]
-            i = group[i]
-        return i
-
-    for i, j in cKDTree(xy).query_pairs(link_m):
-        a, b = root(i), root(j)
-        if a != b:
-            group[max(a, b)] = min(a, b)
-    roots = [root(i) for i in range(n)]
-    if len(set(roots)) == 1:
+    pairs = cKDTree(xy).query_pairs(link_m, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    count, labels = connected_components(graph, directed=False)
+    if count == 1:
         return list(views)
-    sizes: dict[int, int] = {}
-    for r in roots:
-        sizes[r] = sizes.get(r, 0) + 1
-    best = max(sizes, key=lambda r: (sizes[r], -r))  # roots are their group's first view
-    return [v for v, r in zip(views, roots, strict=True) if r == best]
+    sizes = np.bincount(labels, minlength=count)
+    first = np.full(count, n)
+    np.minimum.at(first, labels, np.arange(n))
+    best = min(range(count), key=lambda g: (-int(sizes[g]), int(first[g])))
+    return [v for v, g in zip(views, labels, strict=True) if g == best]
 
 
 def consistent_footprint(

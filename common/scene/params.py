@@ -68,7 +68,8 @@ class PerceptionParams(BaseModel):
     #: ``footprint_mapped_tolerance_m`` [m] of the footprint of a prototype of another
     #: category seen at least ``footprint_mapped_min_seen`` times is that object's (it was
     #: not detected in this frame but is in the graph), unless the prototype stands in
-    #: that footprint. False: only the frame's own boxes.
+    #: that footprint (with ``footprint_occluders`` only). False: only the frame's own
+    #: boxes.
     footprint_mapped_occluders: bool = True
     footprint_mapped_min_seen: int = Field(default=2, ge=1)
     footprint_mapped_tolerance_m: float = Field(default=0.1, ge=0)

@@ -192,7 +192,7 @@ class SceneGraphBuilder:
                 ),
             )
             obs = Observation(category, x_m, y_m, det.confidence, surface or ((x_m, y_m),))
-            before = {o.object_id: o for o in self.prototypes}
+            before = self.prototypes
             self.prototypes, used = fuse(
                 self.prototypes,
                 obs,
@@ -206,8 +206,9 @@ class SceneGraphBuilder:
             )
             if used == self._next_object_id:
                 self._next_object_id += 1
-            else:
-                gap = _gap_m(before[used], x_m, y_m)
+            elif v is not None:  # only the existence belief weighs the hit
+                prior = next(o for o in before if o.object_id == used)
+                gap = _gap_m(prior, x_m, y_m)
                 hit[used] = min(gap, hit.get(used, gap))
             fused += 1
         missed = retired = 0
