@@ -15,8 +15,10 @@ Two paths give the same episode (the same trajectory digest, the same VLM answer
   blank images that carry the same depth and ground truth (the stub reads nothing else,
   and its answers do not depend on pixels); the stub's ASGI application is called in
   process through ``httpx.ASGITransport`` (the client's code path and the request and
-  answer bytes are those of HTTP); state files go to memory (``/dev/shm``) when it
-  exists; what does not change between episodes (the stub's room prior and the house
+  answer bytes are those of HTTP); no service keeps a state file (they are for a
+  service restarted mid-episode, and an in-process episode restarts none: pickling the
+  scene graph under construction at each change cost perception a quarter of its time);
+  what does not change between episodes (the stub's room prior and the house
   vocabulary) is loaded once per process; the in-memory bus hands receivers the
   publisher's (immutable) message with its bytes, so they need not decode them; lidar and
   camera rays are marched by the compiled caster (the same hits), the camera traces its
@@ -145,6 +147,17 @@ def _stub_app(params: VlmStubParams) -> Any:
     return create_app(params, _room_prior(params.placement_annotations_path))
 
 
+def _without_state_files(settings: Settings) -> Settings:
+    """``settings`` with no state directory for any service (the benchmark path)."""
+    return settings.model_copy(
+        update={
+            "state_dir": None,
+            "grid": settings.grid.model_copy(update={"state_dir": None}),
+            "mission": settings.mission.model_copy(update={"state_dir": None}),
+        }
+    )
+
+
 def _state_parent(fast: bool) -> str | None:
     if fast and _MEMORY_DIR.is_dir() and os.access(_MEMORY_DIR, os.W_OK):
         return str(_MEMORY_DIR)
@@ -206,6 +219,8 @@ async def run_episode(
             module, args = _module_and_args(spec)
             with _environment({**env, **spec.environment}):
                 settings = Settings()
+            if fast:
+                settings = _without_state_files(settings)
             if name == "vlm_stub" and in_process_stub:
                 app = _stub_app(module.build(settings, args))
                 transport = httpx.ASGITransport(app=app, raise_app_exceptions=False)

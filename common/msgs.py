@@ -298,7 +298,7 @@ class FrontierList(Message):
 class ObjectNode(Message):
     """An object prototype o = (λ, x, c, n, h) (paper eq. 4)."""
 
-    schema_version: Literal[3] = 3
+    schema_version: Literal[4] = 4
     object_id: int
     category: str
     x_m: float
@@ -309,6 +309,11 @@ class ObjectNode(Message):
     #: The estimated footprint [m]: the convex hull of the object's surface points seen
     #: with depth (a point or a segment after one view); empty when unknown.
     footprint_xy_m: tuple[tuple[float, float], ...] = ()
+    #: Footprints [m] of the other places this prototype's detections came from (eq. 4
+    #: merges detections up to 2.5 m apart: another instance, or a misplaced detection;
+    #: ``common/scene/fusion.py`` ``other_footprints``). The planner keeps a forbidden
+    #: category's range from them too; nothing else uses them.
+    other_footprints_xy_m: tuple[tuple[tuple[float, float], ...], ...] = ()
     #: Beyond the paper: the belief that the object is really there
     #: (``common/scene/existence.py``); 1 when perception keeps no belief.
     existence: float = Field(default=1.0, ge=0.0, le=1.0)
@@ -332,7 +337,7 @@ class SceneGraph(Message):
     """Objects and rooms of S_k plus the related categories L_rel per mission category,
     ``scene/graph``."""
 
-    schema_version: Literal[4] = 4
+    schema_version: Literal[5] = 5
     header: Header
     objects: tuple[ObjectNode, ...]
     rooms: tuple[RoomNode, ...]

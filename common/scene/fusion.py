@@ -82,6 +82,8 @@ class Prototype:
     room_id: int | None = None
     #: The footprint estimate: convex hull of the surface points seen [m].
     footprint: tuple[tuple[float, float], ...] = ()
+    #: The footprints of its other groups of views [m] (:func:`other_footprints`).
+    other_footprints: tuple[tuple[tuple[float, float], ...], ...] = ()
     #: The existence belief as log-odds (0 when not estimated) and whether it was retired.
     log_odds: float = 0.0
     retired: bool = False
@@ -160,26 +162,57 @@ def without_occluded(
     return out
 
 
-def main_group(views: Sequence[View], link_m: float) -> list[View]:
-    """The views of the largest group of view positions chained within ``link_m`` [m] of
-    each other (ties: the group of the earliest view). Eq. 4 merges a detection into a
-    prototype 2.5 m away, so two arm chairs 2.3 m apart, each seen twice, make one
-    prototype whose median lies between them; the footprint of both would be a hull
-    spanning the gap, and the robot standing between them 1.1 m from each was credited."""
+def view_groups(views: Sequence[View], link_m: float) -> list[list[View]]:
+    """The views in groups of view positions chained within ``link_m`` [m] of each other,
+    the main group first (the largest; ties: the group of the earliest view), then the
+    others by size and first view. Eq. 4 merges a detection into a prototype 2.5 m away,
+    so two arm chairs 2.3 m apart, each seen twice, make one prototype whose median lies
+    between them; the footprint of both would be a hull spanning the gap, and the robot
+    standing between them 1.1 m from each was credited."""
     n = len(views)
     if n < 2:
-        return list(views)
+        return [list(views)] if views else []
     xy = np.array([[v[0], v[1]] for v in views], dtype=np.float64)
     pairs = cKDTree(xy).query_pairs(link_m, output_type="ndarray")
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     count, labels = connected_components(graph, directed=False)
     if count == 1:
-        return list(views)
+        return [list(views)]
     sizes = np.bincount(labels, minlength=count)
     first = np.full(count, n)
     np.minimum.at(first, labels, np.arange(n))
-    best = min(range(count), key=lambda g: (-int(sizes[g]), int(first[g])))
-    return [v for v, g in zip(views, labels, strict=True) if g == best]
+    order = sorted(range(count), key=lambda g: (-int(sizes[g]), int(first[g])))
+    return [[v for v, g in zip(views, labels, strict=True) if g == group] for group in order]
+
+
+def main_group(views: Sequence[View], link_m: float) -> list[View]:
+    """The views of the main group of :func:`view_groups`."""
+    groups = view_groups(views, link_m)
+    return groups[0] if groups else []
+
+
+def other_footprints(
+    views: Sequence[View],
+    max_radius_m: float,
+    inlier_radius_m: float,
+    occluding: Occluding = (),
+    occluding_tolerance_m: float = 0.1,
+) -> tuple[tuple[tuple[float, float], ...], ...]:
+    """The footprints of the groups of views other than the main one (:func:`view_groups`,
+    chained within 2 ``inlier_radius_m``): where eq. 4 merged another instance, or a
+    misplaced detection, into the prototype. Each is the hull of its group's surface
+    points within ``max_radius_m`` of the group's median view position, without those on
+    an ``occluding`` footprint; the view positions when no point is left. Beyond the
+    paper: a forbidden category is avoided there too (``services/planner/strategies``),
+    since two shelving units 2 m apart are one prototype of eq. 4, whose footprint shows
+    only the one seen more often."""
+    out: list[tuple[tuple[float, float], ...]] = []
+    for group in view_groups(views, 2.0 * inlier_radius_m)[1:]:
+        mx, my = median(v[0] for v in group), median(v[1] for v in group)
+        group = without_occluded(group, occluding, occluding_tolerance_m, (mx, my))
+        hull = footprint_of([p for v in group for p in v[2]], mx, my, max_radius_m)
+        out.append(hull or convex_hull([(v[0], v[1]) for v in group]))
+    return tuple(out)
 
 
 def consistent_footprint(
@@ -233,11 +266,14 @@ def fuse(
     inlier_radius_m: float = 0.8,
     occluding: Occluding = (),
     occluding_tolerance_m: float = 0.1,
+    other_groups: bool = False,
 ) -> tuple[tuple[Prototype, ...], int]:
     """The prototypes after ``obs`` and the id of the prototype it went to (``next_id``
     when it started a new one, with belief ``initial_log_odds``). The footprint is that of
     the consistent views (:func:`consistent_footprint`, with the ``occluding`` footprints
-    of the other mapped objects); the belief is the caller's (once per keyframe)."""
+    of the other mapped objects), and with ``other_groups`` the footprints of the other
+    groups of views (:func:`other_footprints`); the belief is the caller's (once per
+    keyframe)."""
     view: View = (obs.x_m, obs.y_m, obs.surface)
     index = nearest_same_category(prototypes, obs, merge_radius_m)
     if index is None:
@@ -274,6 +310,11 @@ def fuse(
             occluding=occluding,
             occluding_tolerance_m=occluding_tolerance_m,
         ),
+        other_footprints=other_footprints(
+            views, footprint_max_radius_m, inlier_radius_m, occluding, occluding_tolerance_m
+        )
+        if other_groups
+        else (),
         views=views,
     )
     out = list(prototypes)

@@ -78,6 +78,10 @@ class PerceptionParams(BaseModel):
     #: or from the wall behind lands a metre or more away; the projected centres of one
     #: large object seen from its side and its end, about half its length apart.
     footprint_inlier_radius_m: float = Field(default=0.8, gt=0)
+    #: Keep the footprints of a prototype's other groups of views (eq. 4 merges two
+    #: instances up to 2.5 m apart; ``fusion.other_footprints``), which the planner keeps
+    #: a forbidden category's range from too. False: the main group's footprint only.
+    footprint_other_groups: bool = True
     #: ProcTHOR placement annotations whose object types are the canonical vocabulary
     #: labels are matched to; empty: the copy in common/world/data/, else shared data.
     vocabulary_path: str = ""

@@ -203,6 +203,7 @@ class SceneGraphBuilder:
                 p.footprint_inlier_radius_m,
                 [fp for c, fp in mapped if c != category],
                 p.footprint_mapped_tolerance_m,
+                p.footprint_other_groups,
             )
             if used == self._next_object_id:
                 self._next_object_id += 1
@@ -329,6 +330,9 @@ class SceneGraphBuilder:
                 times_seen=o.times_seen,
                 room_id=o.room_id,
                 footprint_xy_m=tuple((round(x, 3), round(y, 3)) for x, y in o.footprint),
+                other_footprints_xy_m=tuple(
+                    tuple((round(x, 3), round(y, 3)) for x, y in fp) for fp in o.other_footprints
+                ),
                 existence=round(self.belief(o), 4),
                 retired=o.retired,
             )

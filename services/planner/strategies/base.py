@@ -148,15 +148,37 @@ FORBIDDEN_DISC_SPACING_M = 0.3
 
 def forbidden_discs(obj: ObjectNode, radius_m: float) -> tuple[Circle, ...]:
     """Discs whose union covers every point within ``radius_m`` of the object's estimated
-    footprint (its outline sampled every FORBIDDEN_DISC_SPACING_M, the radius grown to
-    cover the gaps between discs), or one disc at its position when it has none. Paths
-    avoid them (paper §IV-D: forbidden objects are obstacles)."""
-    pts = list(obj.footprint_xy_m)
-    if not pts:
-        return ((obj.x_m, obj.y_m, radius_m),)
+    footprint and of its other footprints (``ObjectNode.other_footprints_xy_m``: eq. 4
+    merged another instance seen there), each outline sampled every
+    FORBIDDEN_DISC_SPACING_M with the radius grown to cover the gaps between discs; one
+    disc at its position when it has none. Paths avoid them (paper §IV-D: forbidden
+    objects are obstacles)."""
+    if not obj.footprint_xy_m:
+        main: tuple[Circle, ...] = ((obj.x_m, obj.y_m, radius_m),)
+    else:
+        main = _outline_discs(obj.footprint_xy_m, (obj.x_m, obj.y_m), radius_m)
+    others = [
+        d for fp in obj.other_footprints_xy_m if fp for d in _outline_discs(fp, _mean(fp), radius_m)
+    ]
+    return (*main, *others)
+
+
+def _mean(points: Sequence[tuple[float, float]]) -> tuple[float, float]:
+    return (
+        sum(p[0] for p in points) / len(points),
+        sum(p[1] for p in points) / len(points),
+    )
+
+
+def _outline_discs(
+    footprint: Sequence[tuple[float, float]], centre: tuple[float, float], radius_m: float
+) -> tuple[Circle, ...]:
+    """Discs of ``radius_m`` grown by half the spacing, at ``centre`` and along the
+    footprint's outline every FORBIDDEN_DISC_SPACING_M (:func:`forbidden_discs`)."""
+    pts = list(footprint)
     step = FORBIDDEN_DISC_SPACING_M
     grown = math.hypot(radius_m, step / 2.0)
-    discs: list[Circle] = [(obj.x_m, obj.y_m, grown)]
+    discs: list[Circle] = [(centre[0], centre[1], grown)]
     ring = [*pts, pts[0]] if len(pts) > 1 else pts
     for (ax, ay), (bx, by) in itertools.pairwise(ring):
         n = max(1, math.ceil(math.hypot(bx - ax, by - ay) / step))

@@ -187,3 +187,27 @@ def test_two_instances_merged_by_eq4_do_not_share_one_footprint() -> None:
     assert chair.times_seen == 4 and 3.5 < chair.x_m < 4.0  # eq. 4 as the paper has it
     assert min(x for x, _ in chair.footprint) >= 4.8
     assert polygon_distances(np.array([[3.68, 3.5]]), chair.footprint)[0] > 0.75
+
+
+def test_the_other_instance_merged_by_eq4_keeps_a_footprint_of_its_own() -> None:
+    """dev house_16: a wall shelf at x 2.1-2.3 m, 1.7 m from a shelving unit seen four
+    times before it, went into that unit's prototype (eq. 4, 2.5 m); the main footprint
+    is the unit's, and the shelf beside the robot's start was nowhere in the graph."""
+    unit = ((3.7, 12.7), (3.7, 13.6), (3.75, 13.2))
+    shelf = ((2.26, 12.0), (2.26, 12.5), (2.26, 12.25))
+    protos: tuple = ()  # type: ignore[type-arg]
+    views = ((3.8, 13.1, unit),) * 4 + ((2.3, 12.2, shelf),)
+    for i, (x, y, face) in enumerate(views):
+        protos, _ = fuse(
+            protos, Observation("shelving unit", x, y, 0.9, face), 2.5, i, other_groups=True
+        )
+    (proto,) = protos
+    assert proto.times_seen == 5  # eq. 4 as the paper has it
+    assert min(x for x, _ in proto.footprint) >= 3.7
+    (other,) = proto.other_footprints
+    assert polygon_distances(np.array([[2.26, 12.25]]), other)[0] < 0.05
+    # Off (the default of the function, and the setting's switch): the main one only.
+    off: tuple = ()  # type: ignore[type-arg]
+    for i, (x, y, face) in enumerate(views):
+        off, _ = fuse(off, Observation("shelving unit", x, y, 0.9, face), 2.5, i)
+    assert off[0].other_footprints == () and off[0].footprint == proto.footprint

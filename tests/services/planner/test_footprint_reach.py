@@ -101,3 +101,18 @@ def test_with_the_walls_known_the_spot_is_on_the_objects_side() -> None:
     spot = seeing.approach_footprint(microwave, 0.6)
     assert spot is not None and spot[0] < 2.5  # in the microwave's room
     assert seeing.path_to(*spot) is not None  # through the door
+
+
+def test_forbidden_discs_cover_the_other_footprints_too() -> None:
+    """A forbidden category is kept away from every place it was seen: the footprints of
+    a prototype's other groups of views (eq. 4 merged a second instance) get discs too."""
+    shelf = ((6.0, 1.0), (6.0, 1.6), (6.2, 1.6), (6.2, 1.0))
+    obj = bed().model_copy(update={"other_footprints_xy_m": (shelf,)})
+    discs = forbidden_discs(obj, 1.0)
+    probe = np.array([[x, y] for x in np.arange(4.5, 8, 0.1) for y in np.arange(-0.5, 3, 0.1)])
+    in_range = polygon_distances(probe, shelf) <= 1.0
+    covered = np.zeros(len(probe), dtype=bool)
+    for cx, cy, r in discs:
+        covered |= np.hypot(probe[:, 0] - cx, probe[:, 1] - cy) <= r
+    assert in_range.any() and covered[in_range].all()
+    assert len(discs) > len(forbidden_discs(bed(), 1.0))
