@@ -139,3 +139,29 @@ def test_a_mapped_object_missed_in_a_frame_does_not_widen_another_footprint() ->
     assert min(y for _, y in sofa_off.footprint) < chair_side_y - 0.1  # over the chair
     assert min(y for _, y in sofa_on.footprint) > chair_side_y - 0.1  # the sofa's face
     assert all(x == pytest.approx(2.3, abs=0.05) for x, _ in sofa_on.footprint)
+
+
+def _two_fridges_2m_apart(params: PerceptionParams) -> SceneGraphBuilder:
+    """A fridge 2 m ahead seen twice, then, from 2 m to its left, another fridge 2 m
+    ahead of that pose: eq. 4 (2.5 m) makes them one prototype."""
+    builder = SceneGraphBuilder(params, VOCAB)
+    for y in (0.0, 0.0, 2.0):
+        builder.add_keyframe(
+            Pose2D(x_m=0.0, y_m=y, yaw_rad=0.0),
+            FrameAnalysis("kitchen", (ImageDetection("fridge", _centre_box(), 0.9),)),
+            _depth(2.0),
+            K,
+        )
+    return builder
+
+
+def test_the_other_instance_in_a_prototype_travels_on_the_wire() -> None:
+    (fridge,) = _two_fridges_2m_apart(PerceptionParams()).to_message(HEADER).objects
+    assert fridge.times_seen == 3
+    assert all(abs(y) < 0.3 for _, y in fridge.footprint_xy_m)  # the first fridge's face
+    (other,) = fridge.other_footprints_xy_m
+    assert all(abs(y - 2.0) < 0.3 and x == pytest.approx(2.0, abs=0.05) for x, y in other)
+    off = _two_fridges_2m_apart(PerceptionParams(footprint_other_groups=False))
+    (fridge_off,) = off.to_message(HEADER).objects
+    assert fridge_off.other_footprints_xy_m == ()
+    assert fridge_off.footprint_xy_m == fridge.footprint_xy_m
