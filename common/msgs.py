@@ -314,6 +314,10 @@ class ObjectNode(Message):
     #: ``common/scene/fusion.py`` ``other_footprints``). The planner keeps a forbidden
     #: category's range from them too; nothing else uses them.
     other_footprints_xy_m: tuple[tuple[tuple[float, float], ...], ...] = ()
+    #: The footprint grown behind the faces seen by what the category's typical size
+    #: leaves unseen [m] (``common/scene/sizes.py``); empty when not estimated. The
+    #: planner keeps a forbidden category's range from it; nothing else uses it.
+    behind_xy_m: tuple[tuple[float, float], ...] = ()
     #: Beyond the paper: the belief that the object is really there
     #: (``common/scene/existence.py``); 1 when perception keeps no belief.
     existence: float = Field(default=1.0, ge=0.0, le=1.0)

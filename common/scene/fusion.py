@@ -31,6 +31,11 @@ prototype's own position lies in that footprint (an object on top of another, th
 object named twice, or the other's footprint still stretched over this one). The test is
 made each time the prototype is fused, against the objects mapped by then, so views taken
 before the chair was mapped are cleaned at the prototype's next sighting.
+
+For avoidance only (the planner's forbidden discs), a prototype also carries the
+footprints of its other groups of views (:func:`other_footprints`: eq. 4 merged another
+instance) and its footprint grown behind the faces seen (:func:`behind_footprint`,
+``common/scene/sizes.py``): the hull of surfaces lies on the robot's side of the object.
 """
 
 from __future__ import annotations
@@ -46,12 +51,14 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from common.polygon import convex_hull, polygon_distances
+from common.scene.sizes import Size, grown_behind
 
 #: Views (detection position and surface points) a prototype keeps for its footprint.
 MAX_VIEWS = 64
 
-#: A view: where the detection projected (x, y) [m] and its surface points [m].
-View = tuple[float, float, tuple[tuple[float, float], ...]]
+#: A view: where the detection projected (x, y) [m], its surface points [m] and where the
+#: camera stood (x, y) [m], when known.
+View = tuple[float, float, tuple[tuple[float, float], ...], tuple[float, float] | None]
 
 #: Footprints of other mapped objects (polygons [m]) whose points a view may hold.
 Occluding = Sequence[Sequence[tuple[float, float]]]
@@ -67,6 +74,8 @@ class Observation:
     confidence: float
     #: Points of the object's visible surface [m] (``projection.surface_points``).
     surface: tuple[tuple[float, float], ...] = ()
+    #: Where the camera stood (x, y) [m] (for :func:`common.scene.sizes.grown_behind`).
+    seen_from: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -84,6 +93,9 @@ class Prototype:
     footprint: tuple[tuple[float, float], ...] = ()
     #: The footprints of its other groups of views [m] (:func:`other_footprints`).
     other_footprints: tuple[tuple[tuple[float, float], ...], ...] = ()
+    #: The footprint grown behind the faces seen [m] (:func:`behind_footprint`); empty
+    #: when not estimated.
+    behind: tuple[tuple[float, float], ...] = ()
     #: The existence belief as log-odds (0 when not estimated) and whether it was retired.
     log_odds: float = 0.0
     retired: bool = False
@@ -155,9 +167,9 @@ def without_occluded(
         return list(views)
     out: list[View] = []
     i = 0
-    for x, y, pts in views:
+    for x, y, pts, seen_from in views:
         keep = ~drop[i : i + len(pts)]
-        out.append((x, y, tuple(pt for pt, ok in zip(pts, keep, strict=True) if ok)))
+        out.append((x, y, tuple(pt for pt, ok in zip(pts, keep, strict=True) if ok), seen_from))
         i += len(pts)
     return out
 
@@ -256,6 +268,36 @@ def consistent_footprint(
     return footprint_of(points, mx, my, max_radius_m)
 
 
+def behind_footprint(
+    footprint: Sequence[tuple[float, float]],
+    views: Sequence[View],
+    inlier_radius_m: float,
+    size: Size | None,
+    tolerance_m: float = 0.1,
+) -> tuple[tuple[float, float], ...]:
+    """The footprint grown behind the faces the main group of views saw
+    (:func:`common.scene.sizes.grown_behind`): each view's surface points within
+    ``tolerance_m`` of the footprint (those it was made of, not a column left out), with
+    the view's direction from the camera to its detection."""
+    if size is None or not footprint:
+        return tuple(footprint)
+    seen: list[tuple[tuple[float, float], tuple[tuple[float, float], ...]]] = []
+    for x, y, points, seen_from in main_group(views, 2.0 * inlier_radius_m):
+        if seen_from is None or not points:
+            continue
+        dx, dy = x - seen_from[0], y - seen_from[1]
+        norm = math.hypot(dx, dy)
+        if norm > 1e-9:
+            seen.append(((dx / norm, dy / norm), points))
+    if not seen:
+        return tuple(footprint)
+    if len(footprint) >= 2:  # one distance query for every view's points
+        xy = np.asarray([p for _, points in seen for p in points], dtype=np.float64)
+        near = iter(polygon_distances(xy, list(footprint)) <= tolerance_m)
+        seen = [(u, tuple(p for p in points if next(near))) for u, points in seen]
+    return grown_behind(footprint, seen, size)
+
+
 def fuse(
     prototypes: Sequence[Prototype],
     obs: Observation,
@@ -267,29 +309,35 @@ def fuse(
     occluding: Occluding = (),
     occluding_tolerance_m: float = 0.1,
     other_groups: bool = False,
+    behind_size: Size | None = None,
 ) -> tuple[tuple[Prototype, ...], int]:
     """The prototypes after ``obs`` and the id of the prototype it went to (``next_id``
     when it started a new one, with belief ``initial_log_odds``). The footprint is that of
     the consistent views (:func:`consistent_footprint`, with the ``occluding`` footprints
     of the other mapped objects), and with ``other_groups`` the footprints of the other
-    groups of views (:func:`other_footprints`); the belief is the caller's (once per
-    keyframe)."""
-    view: View = (obs.x_m, obs.y_m, obs.surface)
+    groups of views (:func:`other_footprints`), and with a ``behind_size`` (the
+    category's size prior) the footprint grown behind the faces seen
+    (:func:`behind_footprint`); the belief is the caller's (once per keyframe)."""
+    view: View = (obs.x_m, obs.y_m, obs.surface, obs.seen_from)
     index = nearest_same_category(prototypes, obs, merge_radius_m)
     if index is None:
+        footprint = consistent_footprint(
+            (view,),
+            footprint_max_radius_m,
+            inlier_radius_m,
+            occluding=occluding,
+            occluding_tolerance_m=occluding_tolerance_m,
+        )
         new = Prototype(
             next_id,
             obs.category,
             obs.x_m,
             obs.y_m,
             obs.confidence,
-            footprint=consistent_footprint(
-                (view,),
-                footprint_max_radius_m,
-                inlier_radius_m,
-                occluding=occluding,
-                occluding_tolerance_m=occluding_tolerance_m,
-            ),
+            footprint=footprint,
+            behind=behind_footprint(footprint, (view,), inlier_radius_m, behind_size)
+            if behind_size is not None
+            else (),
             log_odds=initial_log_odds,
             views=(view,),
         )
@@ -297,19 +345,23 @@ def fuse(
     proto = prototypes[index]
     n = proto.times_seen
     views = (*proto.views, view)[-MAX_VIEWS:]
+    footprint = consistent_footprint(
+        views,
+        footprint_max_radius_m,
+        inlier_radius_m,
+        occluding=occluding,
+        occluding_tolerance_m=occluding_tolerance_m,
+    )
     merged = replace(
         proto,
         x_m=(proto.x_m * n + obs.x_m) / (n + 1),
         y_m=(proto.y_m * n + obs.y_m) / (n + 1),
         confidence=max(proto.confidence, obs.confidence),
         times_seen=n + 1,
-        footprint=consistent_footprint(
-            views,
-            footprint_max_radius_m,
-            inlier_radius_m,
-            occluding=occluding,
-            occluding_tolerance_m=occluding_tolerance_m,
-        ),
+        footprint=footprint,
+        behind=behind_footprint(footprint, views, inlier_radius_m, behind_size)
+        if behind_size is not None
+        else (),
         other_footprints=other_footprints(
             views, footprint_max_radius_m, inlier_radius_m, occluding, occluding_tolerance_m
         )

@@ -82,6 +82,10 @@ class PerceptionParams(BaseModel):
     #: instances up to 2.5 m apart; ``fusion.other_footprints``), which the planner keeps
     #: a forbidden category's range from too. False: the main group's footprint only.
     footprint_other_groups: bool = True
+    #: Grow each footprint behind the faces seen by the depth its category's size prior
+    #: leaves unseen (``common/scene/sizes.py``), for the planner to keep a forbidden
+    #: category's range from. False: the footprint as seen.
+    footprint_behind: bool = True
     #: ProcTHOR placement annotations whose object types are the canonical vocabulary
     #: labels are matched to; empty: the copy in common/world/data/, else shared data.
     vocabulary_path: str = ""

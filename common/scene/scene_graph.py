@@ -35,6 +35,7 @@ from common.scene.projection import (
     surface_points,
 )
 from common.scene.rooms import RoomCluster, RoomSample, add_sample, rooms_of, sample_counts
+from common.scene.sizes import typical_sizes
 
 #: Room types that are not an answer (the VLM could not tell).
 UNKNOWN_ROOMS = frozenset({"", "unknown", "none", "unclear", "n/a", "other"})
@@ -191,7 +192,14 @@ class SceneGraphBuilder:
                     index, boxes, depths, p.footprint_occluder_gap_m, p.footprint_occluder_overlap
                 ),
             )
-            obs = Observation(category, x_m, y_m, det.confidence, surface or ((x_m, y_m),))
+            obs = Observation(
+                category,
+                x_m,
+                y_m,
+                det.confidence,
+                surface or ((x_m, y_m),),
+                (pose.x_m, pose.y_m),
+            )
             before = self.prototypes
             self.prototypes, used = fuse(
                 self.prototypes,
@@ -204,6 +212,7 @@ class SceneGraphBuilder:
                 [fp for c, fp in mapped if c != category],
                 p.footprint_mapped_tolerance_m,
                 p.footprint_other_groups,
+                typical_sizes().get(category) if p.footprint_behind else None,
             )
             if used == self._next_object_id:
                 self._next_object_id += 1
@@ -333,6 +342,7 @@ class SceneGraphBuilder:
                 other_footprints_xy_m=tuple(
                     tuple((round(x, 3), round(y, 3)) for x, y in fp) for fp in o.other_footprints
                 ),
+                behind_xy_m=tuple((round(x, 3), round(y, 3)) for x, y in o.behind),
                 existence=round(self.belief(o), 4),
                 retired=o.retired,
             )

@@ -148,15 +148,17 @@ FORBIDDEN_DISC_SPACING_M = 0.3
 
 def forbidden_discs(obj: ObjectNode, radius_m: float) -> tuple[Circle, ...]:
     """Discs whose union covers every point within ``radius_m`` of the object's estimated
-    footprint and of its other footprints (``ObjectNode.other_footprints_xy_m``: eq. 4
+    footprint (grown behind the faces seen, ``ObjectNode.behind_xy_m``, when estimated)
+    and of its other footprints (``ObjectNode.other_footprints_xy_m``: eq. 4
     merged another instance seen there), each outline sampled every
     FORBIDDEN_DISC_SPACING_M with the radius grown to cover the gaps between discs; one
     disc at its position when it has none. Paths avoid them (paper §IV-D: forbidden
     objects are obstacles)."""
-    if not obj.footprint_xy_m:
+    footprint = obj.behind_xy_m or obj.footprint_xy_m
+    if not footprint:
         main: tuple[Circle, ...] = ((obj.x_m, obj.y_m, radius_m),)
     else:
-        main = _outline_discs(obj.footprint_xy_m, (obj.x_m, obj.y_m), radius_m)
+        main = _outline_discs(footprint, (obj.x_m, obj.y_m), radius_m)
     others = [
         d for fp in obj.other_footprints_xy_m if fp for d in _outline_discs(fp, _mean(fp), radius_m)
     ]

@@ -11,6 +11,7 @@ from common.msgs import CameraIntrinsics, Pose2D
 from common.polygon import polygon_distances
 from common.scene.fusion import Observation, fuse
 from common.scene.projection import box_depth_beside_m, box_depth_m, occluders_of, surface_points
+from common.scene.sizes import grown_behind, typical_sizes
 
 K = CameraIntrinsics(width_px=160, height_px=120, fx_px=80.0, fy_px=80.0, cx_px=80.0, cy_px=60.0)
 
@@ -211,3 +212,42 @@ def test_the_other_instance_merged_by_eq4_keeps_a_footprint_of_its_own() -> None
     for i, (x, y, face) in enumerate(views):
         off, _ = fuse(off, Observation("shelving unit", x, y, 0.9, face), 2.5, i)
     assert off[0].other_footprints == () and off[0].footprint == proto.footprint
+
+
+def test_a_fridge_seen_from_its_front_is_avoided_to_its_back() -> None:
+    """dev house_06: a fridge (x 5.01-5.73, y 18.1-19.1) seen from the south is a 0.7 m
+    segment; the robot passed its west side 1.06 m from that segment and 0.74 m from the
+    fridge. Grown behind its face by the size prior (a face narrower than the prior's
+    mean side: the long side, 1 m, is the depth), it reaches the fridge's back."""
+    front = tuple((x, 18.1) for x in (5.05, 5.2, 5.35, 5.5, 5.65))
+    protos: tuple = ()  # type: ignore[type-arg]
+    size = typical_sizes()["fridge"]
+    for i in range(3):
+        obs = Observation("fridge", 5.35, 18.1, 0.9, front, seen_from=(5.3, 16.0))
+        protos, _ = fuse(protos, obs, 2.5, i, behind_size=size)
+    (fridge,) = protos
+    assert max(y for _, y in fridge.footprint) < 18.15  # what was seen
+    assert max(y for _, y in fridge.behind) == pytest.approx(18.1 + size[0], abs=0.02)
+    # The robot's spot of the episode: outside the forbidden discs (r_visit + 0.25 m)
+    # of the face, inside those of the grown footprint.
+    spot = np.array([[4.26, 18.84]])
+    assert polygon_distances(spot, fridge.footprint)[0] > 1.0
+    assert polygon_distances(spot, fridge.behind)[0] < 1.0
+    # Seen from its side too: the side's face is not pushed past what the front spans.
+    side = tuple((5.0, y) for y in (18.2, 18.5, 18.8, 19.05))
+    for i in range(3, 6):
+        obs = Observation("fridge", 5.0, 18.6, 0.9, side, seen_from=(3.0, 18.6))
+        protos, _ = fuse(protos, obs, 2.5, i, behind_size=size)
+    (fridge,) = protos
+    assert max(x for x, _ in fridge.behind) < 5.7 + 0.05
+    # No size prior (an unknown category), no growth.
+    plain, _ = fuse((), Observation("gizmo", 5.35, 18.1, 0.9, front, seen_from=(5.3, 16.0)), 2.5, 0)
+    assert plain[0].behind == ()
+
+
+def test_a_sofa_seen_along_its_long_side_grows_by_its_short_side() -> None:
+    long_m, short_m = typical_sizes()["sofa"]
+    face = tuple((x, 0.0) for x in np.linspace(0.0, long_m, 7))
+    grown = grown_behind(face, [((0.0, 1.0), face)], (long_m, short_m))
+    assert max(y for _, y in grown) == pytest.approx(short_m)
+    assert grown_behind(face, [((0.0, 1.0), face)], None) == face

@@ -116,3 +116,16 @@ def test_forbidden_discs_cover_the_other_footprints_too() -> None:
         covered |= np.hypot(probe[:, 0] - cx, probe[:, 1] - cy) <= r
     assert in_range.any() and covered[in_range].all()
     assert len(discs) > len(forbidden_discs(bed(), 1.0))
+
+
+def test_forbidden_discs_cover_the_footprint_grown_behind_its_faces() -> None:
+    """Only the bed's front was seen; its footprint grown behind that face (perception's
+    size prior) is what a forbidden bed's discs keep the robot from."""
+    front = ((0.5, 2.9), (2.5, 2.9))
+    obj = bed(front).model_copy(update={"behind_xy_m": BED})
+    discs = forbidden_discs(obj, 1.0)
+    back = np.array([[1.5, 5.4]])  # 0.9 m behind the bed's far side, 2.5 m from its front
+    assert any(np.hypot(*(back[0] - (cx, cy))) <= r for cx, cy, r in discs)
+    assert not any(
+        np.hypot(*(back[0] - (cx, cy))) <= r for cx, cy, r in forbidden_discs(bed(front), 1.0)
+    )
