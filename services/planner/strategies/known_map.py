@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from common.ltlf.dfa import step
 from common.msgs import GridInfo, ObjectNode
 from common.polygon import polygon_distances
 from common.settings import Settings
@@ -61,8 +62,8 @@ from services.planner.strategies.base import (
     target_spot,
 )
 from services.planner.strategies.exploration import forbidden_regions
-from services.planner.strategies.tour import TourCache, tour_decision
-from services.planner.world_model import PlanningInputs
+from services.planner.strategies.tour import TourCache, Visit, tour_decision
+from services.planner.world_model import MissionView, PlanningInputs
 
 #: Clearance [m] kept beyond r_visit from forbidden objects: the true footprints are
 #: exact, so only the grid's resolution is left to cover (the others keep
@@ -159,7 +160,7 @@ class KnownMap:
         if tour is None or not tour.visits:
             return decision
         first = tour.visits[0]
-        target = first.obj
+        target = self._awaited(first, inputs.objects, mission, settings)
         matched = [
             o
             for o in inputs.objects
@@ -187,6 +188,53 @@ class KnownMap:
             (target.x_m, target.y_m),  # the camera looks at the true object
         )
         return PlanDecision((waypoint, *decision.waypoints[1:]), forbidden, (*decision.notes, note))
+
+    def _awaited(
+        self,
+        visit: Visit,
+        estimates: tuple[ObjectNode, ...],
+        mission: MissionView,
+        settings: Settings,
+    ) -> ObjectNode:
+        """The true object the visit waits for perception of. The tour counts every atom
+        true at the visit's spot, so one spot may stand for two objects (dev house_19: a
+        desk and a dresser side by side, one spot in range of both, the dresser the
+        visit's object; the monitor credited the dresser and never the desk, whose
+        estimate was 0.84 m away, and the robot looked around the dresser for 570 s).
+        Of the atoms true at the spot on the true map, those the visit's transition
+        needs (without it the automaton would not go where the tour goes); of their true
+        instances in range of the spot, the visit's own object first, then by distance,
+        the first with no estimate of its category in range of the spot; the visit's
+        object when each has one."""
+        r_visit = settings.mission.r_visit_m
+        here = np.array([visit.spot], dtype=np.float64)
+
+        def distance(o: ObjectNode) -> float:
+            footprint = o.footprint_xy_m or ((o.x_m, o.y_m),)
+            return float(polygon_distances(here, footprint)[0])
+
+        in_range = [o for o in self.oracle.objects if distance(o) <= r_visit]
+        true_atoms = {
+            a
+            for a in mission.atom_specs
+            if any(o.category == mission.category(a) for o in in_range)
+        }
+        goes_to = step(mission.dfa, visit.state_before, true_atoms)
+        needed = {
+            mission.category(a)
+            for a in true_atoms
+            if step(mission.dfa, visit.state_before, true_atoms - {a}) != goes_to
+        }
+        candidates = sorted(
+            (o for o in in_range if o.category in needed),
+            key=lambda o: (o.object_id != visit.obj.object_id, distance(o)),
+        )
+        for true_obj in candidates:
+            if not any(
+                e.category == true_obj.category and distance(e) <= r_visit for e in estimates
+            ):
+                return true_obj
+        return visit.obj
 
     def _look(
         self,

@@ -154,3 +154,55 @@ def test_at_the_true_object_the_camera_is_turned_to_it() -> None:
     paper = node.build(SETTINGS, argparse.Namespace(strategy="coexplore", house="two_room"))
     paper.pose = Pose2D(x_m=first.x_m, y_m=first.y_m, yaw_rad=bearing + math.pi)
     assert not paper._face(TickContext(paper.robot, 1, 0.5, 0.5, {}, Counter(), {}), first)
+
+
+def test_a_spot_in_range_of_two_objects_waits_for_the_one_not_perceived() -> None:
+    """dev house_19: a desk and a dresser side by side, one spot of the tour in range of
+    both for F(a & F b). Perception has the dresser but puts the desk 0.8 m west of the
+    truth, so the monitor would credit the dresser alone there (the desk not first: no
+    progress) and the robot looked around the dresser for 570 s. The waypoint goes to the
+    perceived desk instead, where the monitor can credit it."""
+    from tests.services.planner.baseline_fixtures import open_room
+
+    cells, info = open_room()
+    desk = ((3.0, 2.0), (4.0, 2.0), (4.0, 2.4), (3.0, 2.4))
+    dresser = ((4.05, 2.0), (5.5, 2.0), (5.5, 2.6), (4.05, 2.6))
+    truth = tuple(
+        obj(i, c, sum(x for x, _ in fp) / 4, sum(y for _, y in fp) / 4).model_copy(
+            update={"footprint_xy_m": fp}
+        )
+        for i, (c, fp) in enumerate((("desk", desk), ("dresser", dresser)))
+    )
+    for fp in (desk, dresser):  # the true map holds them as obstacles
+        c0, c1 = round(fp[0][0] / 0.05), round(fp[1][0] / 0.05)
+        r0, r1 = round(fp[0][1] / 0.05), round(fp[2][1] / 0.05)
+        cells[r0:r1, c0:c1] = 100
+    oracle = Oracle(cells, info, truth, SETTINGS.mission.r_visit_m)
+    view = mission("F(a & F b)", {"a": "desk", "b": "dresser"})
+    robot = (4.0, 5.0)
+    seen_desk = obj(7, "desk", 2.7, 2.2).model_copy(
+        update={"footprint_xy_m": ((2.2, 2.0), (3.2, 2.0), (3.2, 2.4), (2.2, 2.4))}
+    )
+    seen_dresser = obj(8, "dresser", 4.8, 2.3).model_copy(update={"footprint_xy_m": dresser})
+
+    def first(seen):  # type: ignore[no-untyped-def]
+        inputs = PlanningInputs(
+            pose=Pose2D(x_m=robot[0], y_m=robot[1], yaw_rad=0.0),
+            cells=cells,
+            info=info,
+            frontiers_xy_m=np.zeros((0, 2)),
+            objects=tuple(seen),
+            mission=view,
+        )
+        geometry = PlanningGeometry(cells, info, robot, SETTINGS)
+        return KnownMap(oracle).decide(inputs, geometry, SETTINGS).next
+
+    shared = first(())
+    assert shared is not None
+    spot = np.array([[shared.x_m, shared.y_m]])
+    r = SETTINGS.mission.r_visit_m
+    assert polygon_distances(spot, desk)[0] <= r and polygon_distances(spot, dresser)[0] <= r
+    waypoint = first((seen_desk, seen_dresser))
+    assert waypoint is not None and waypoint.label.startswith("desk")
+    here = np.array([[waypoint.x_m, waypoint.y_m]])
+    assert polygon_distances(here, seen_desk.footprint_xy_m)[0] <= r
