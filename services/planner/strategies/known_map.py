@@ -55,6 +55,7 @@ from common.settings import Settings
 from common.world.house import House
 from common.world.sight import Walls
 from services.planner.strategies.base import (
+    APPROACH_FRACTION,
     Geometry,
     PlanDecision,
     Waypoint,
@@ -204,8 +205,9 @@ class KnownMap:
         Of the atoms true at the spot on the true map, those the visit's transition
         needs (without it the automaton would not go where the tour goes); of their true
         instances in range of the spot, the visit's own object first, then by distance,
-        the first with no estimate of its category in range of the spot; the visit's
-        object when each has one."""
+        the first with no estimate of its category within APPROACH_FRACTION r_visit of the
+        spot (the margin every mission waypoint keeps); the visit's object when each has
+        one."""
         r_visit = settings.mission.r_visit_m
         here = np.array([visit.spot], dtype=np.float64)
 
@@ -229,9 +231,12 @@ class KnownMap:
             (o for o in in_range if o.category in needed),
             key=lambda o: (o.object_id != visit.obj.object_id, distance(o)),
         )
+        # The margin of target_spot: the follower stops short of its goal (house_19: the
+        # desk's estimate 0.73 m from the spot, 0.84 m from where the robot stood).
+        within = APPROACH_FRACTION * r_visit
         for true_obj in candidates:
             if not any(
-                e.category == true_obj.category and distance(e) <= r_visit for e in estimates
+                e.category == true_obj.category and distance(e) <= within for e in estimates
             ):
                 return true_obj
         return visit.obj
