@@ -15,15 +15,20 @@ each category in the ProcTHOR asset library the houses are furnished from
 robot carries about the homes it works in, not the house it is in.
 
 The footprint grown behind its faces (:func:`grown_behind`): each view saw a face, its
-surface points, from one direction u; the object lies behind that face, at least as deep
-as its category's short side S. The face is shifted along u by S less what the footprint
-already spans along u, and the grown footprint is the hull of the footprint and every
-view's shifted face: a fridge seen from its front reaches 0.72 m behind it; seen from
-its front and its side, the side's shift stops where the front already reaches. The
-short side, not the long one: a desk seen end-on would reach 1.4 m behind its end, across
-the wall it stands against and the corridor beyond, which its forbidden discs would close
-(dev house_01: the robot, shut in, ended INFEASIBLE; the long side also doubled a route in
-house_00).
+surface points, from one direction u; the object lies behind that face, to a depth of
+its short side when the face seen is as wide as its long side would be ((L + S) / 2 or
+more), else of its long side (a face partly hidden counts as narrow: the long side, the
+cautious one). The face is shifted along u by that depth less what the footprint already
+spans along u, and the grown footprint is the hull of the footprint and every view's
+shifted face: a fridge seen from its front reaches 1 m behind it; seen from its front and
+its side, the side's shift stops where the front already reaches.
+
+The cautious long side has a cost, measured on dev houses (``docs/results/table1/
+dev_avoid``): a desk seen end-on, half hidden by a chair, grew 0.9 m across the wall it
+stands against, and its forbidden discs closed the corridor beyond (house_01 ended
+INFEASIBLE, shut in, where it was a false accept before); the short side alone (depth S
+for every face) left the fridge of house_06 0.3 m short, and the robot passed its back
+inside its range.
 """
 
 from __future__ import annotations
@@ -68,13 +73,15 @@ def grown_behind(
     unchanged without a face or a size."""
     if not footprint or not faces or size is None:
         return tuple(footprint)
-    depth_m = size[1]
+    long_m, short_m = size
     points = list(footprint)
     grew = False
     for (ux, uy), face in faces:
         if not face:
             continue
         along = [x * ux + y * uy for x, y in footprint]
+        across = [-x * uy + y * ux for x, y in face]
+        depth_m = short_m if max(across) - min(across) >= (long_m + short_m) / 2.0 else long_m
         shift_m = depth_m - (max(along) - min(along))
         if shift_m > 1e-6:
             points += [(x + shift_m * ux, y + shift_m * uy) for x, y in face]

@@ -217,8 +217,8 @@ def test_the_other_instance_merged_by_eq4_keeps_a_footprint_of_its_own() -> None
 def test_a_fridge_seen_from_its_front_is_avoided_to_its_back() -> None:
     """dev house_06: a fridge (x 5.01-5.73, y 18.1-19.1) seen from the south is a 0.7 m
     segment; the robot passed its west side 1.06 m from that segment and 0.74 m from the
-    fridge. Grown behind its face by the size prior's short side (0.72 m), it reaches
-    most of the way to the fridge's back, and the robot's spot into the discs' range."""
+    fridge. Grown behind its face by the size prior (a face narrower than the prior's
+    mean side: the long side, 1 m, is the depth), it reaches the fridge's back."""
     front = tuple((x, 18.1) for x in (5.05, 5.2, 5.35, 5.5, 5.65))
     protos: tuple = ()  # type: ignore[type-arg]
     size = typical_sizes()["fridge"]
@@ -227,7 +227,7 @@ def test_a_fridge_seen_from_its_front_is_avoided_to_its_back() -> None:
         protos, _ = fuse(protos, obs, 2.5, i, behind_size=size)
     (fridge,) = protos
     assert max(y for _, y in fridge.footprint) < 18.15  # what was seen
-    assert max(y for _, y in fridge.behind) == pytest.approx(18.1 + size[1], abs=0.02)
+    assert max(y for _, y in fridge.behind) == pytest.approx(18.1 + size[0], abs=0.02)
     # The robot's spot of the episode: outside the forbidden discs (r_visit + 0.25 m)
     # of the face, inside those of the grown footprint.
     spot = np.array([[4.26, 18.84]])
@@ -245,13 +245,21 @@ def test_a_fridge_seen_from_its_front_is_avoided_to_its_back() -> None:
     assert plain[0].behind == ()
 
 
-def test_a_face_grows_by_the_short_side_less_what_the_footprint_spans() -> None:
+def test_a_sofa_seen_along_its_long_side_grows_by_its_short_side() -> None:
     long_m, short_m = typical_sizes()["sofa"]
     face = tuple((x, 0.0) for x in np.linspace(0.0, long_m, 7))
     grown = grown_behind(face, [((0.0, 1.0), face)], (long_m, short_m))
     assert max(y for _, y in grown) == pytest.approx(short_m)
-    # A footprint already 0.5 m deep along the view: only the rest is added.
-    deep = (*face, (0.0, 0.5), (long_m, 0.5))
-    grown = grown_behind(deep, [((0.0, 1.0), face)], (long_m, short_m))
-    assert max(y for _, y in grown) == pytest.approx(max(0.5, short_m - 0.5))
     assert grown_behind(face, [((0.0, 1.0), face)], None) == face
+
+
+def test_a_narrow_face_grows_by_the_long_side_less_what_the_footprint_spans() -> None:
+    """A face narrower than the mean of the prior's sides may be the object's end (or
+    partly hidden): the cautious depth is the long side, less the footprint's own depth."""
+    long_m, short_m = typical_sizes()["desk"]
+    face = tuple((x, 0.0) for x in np.linspace(0.0, short_m, 5))
+    grown = grown_behind(face, [((0.0, 1.0), face)], (long_m, short_m))
+    assert max(y for _, y in grown) == pytest.approx(long_m)
+    deep = (*face, (0.0, 0.5), (short_m, 0.5))  # already 0.5 m deep along the view
+    grown = grown_behind(deep, [((0.0, 1.0), face)], (long_m, short_m))
+    assert max(y for _, y in grown) == pytest.approx(long_m - 0.5)
