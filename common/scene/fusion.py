@@ -51,16 +51,14 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from common.polygon import convex_hull, polygon_distances
-from common.scene.sizes import Face, Size, grown_behind
+from common.scene.sizes import Size, grown_behind
 
 #: Views (detection position and surface points) a prototype keeps for its footprint.
 MAX_VIEWS = 64
 
-#: A view: where the detection projected (x, y) [m], its surface points [m], where the
-#: camera stood (x, y) [m] and the room behind the object's face [m], when known.
-View = tuple[
-    float, float, tuple[tuple[float, float], ...], tuple[float, float] | None, float | None
-]
+#: A view: where the detection projected (x, y) [m], its surface points [m] and where the
+#: camera stood (x, y) [m], when known.
+View = tuple[float, float, tuple[tuple[float, float], ...], tuple[float, float] | None]
 
 #: Footprints of other mapped objects (polygons [m]) whose points a view may hold.
 Occluding = Sequence[Sequence[tuple[float, float]]]
@@ -76,10 +74,8 @@ class Observation:
     confidence: float
     #: Points of the object's visible surface [m] (``projection.surface_points``).
     surface: tuple[tuple[float, float], ...] = ()
-    #: Where the camera stood (x, y) [m] and how far behind the detection's depth the
-    #: surface beside its box was seen [m] (for :func:`common.scene.sizes.grown_behind`).
+    #: Where the camera stood (x, y) [m] (for :func:`common.scene.sizes.grown_behind`).
     seen_from: tuple[float, float] | None = None
-    room_behind_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -171,10 +167,9 @@ def without_occluded(
         return list(views)
     out: list[View] = []
     i = 0
-    for x, y, pts, seen_from, room_m in views:
+    for x, y, pts, seen_from in views:
         keep = ~drop[i : i + len(pts)]
-        kept = tuple(pt for pt, ok in zip(pts, keep, strict=True) if ok)
-        out.append((x, y, kept, seen_from, room_m))
+        out.append((x, y, tuple(pt for pt, ok in zip(pts, keep, strict=True) if ok), seen_from))
         i += len(pts)
     return out
 
@@ -283,23 +278,23 @@ def behind_footprint(
     """The footprint grown behind the faces the main group of views saw
     (:func:`common.scene.sizes.grown_behind`): each view's surface points within
     ``tolerance_m`` of the footprint (those it was made of, not a column left out), with
-    the view's direction from the camera to its detection and its room behind."""
+    the view's direction from the camera to its detection."""
     if size is None or not footprint:
         return tuple(footprint)
-    seen: list[Face] = []
-    for x, y, points, seen_from, room_m in main_group(views, 2.0 * inlier_radius_m):
+    seen: list[tuple[tuple[float, float], tuple[tuple[float, float], ...]]] = []
+    for x, y, points, seen_from in main_group(views, 2.0 * inlier_radius_m):
         if seen_from is None or not points:
             continue
         dx, dy = x - seen_from[0], y - seen_from[1]
         norm = math.hypot(dx, dy)
         if norm > 1e-9:
-            seen.append(((dx / norm, dy / norm), points, room_m))
+            seen.append(((dx / norm, dy / norm), points))
     if not seen:
         return tuple(footprint)
     if len(footprint) >= 2:  # one distance query for every view's points
-        xy = np.asarray([p for _, points, _ in seen for p in points], dtype=np.float64)
+        xy = np.asarray([p for _, points in seen for p in points], dtype=np.float64)
         near = iter(polygon_distances(xy, list(footprint)) <= tolerance_m)
-        seen = [(u, tuple(p for p in points if next(near)), room) for u, points, room in seen]
+        seen = [(u, tuple(p for p in points if next(near))) for u, points in seen]
     return grown_behind(footprint, seen, size)
 
 
@@ -323,7 +318,7 @@ def fuse(
     groups of views (:func:`other_footprints`), and with a ``behind_size`` (the
     category's size prior) the footprint grown behind the faces seen
     (:func:`behind_footprint`); the belief is the caller's (once per keyframe)."""
-    view: View = (obs.x_m, obs.y_m, obs.surface, obs.seen_from, obs.room_behind_m)
+    view: View = (obs.x_m, obs.y_m, obs.surface, obs.seen_from)
     index = nearest_same_category(prototypes, obs, merge_radius_m)
     if index is None:
         footprint = consistent_footprint(

@@ -191,30 +191,3 @@ def box_depth_beside_m(
     if int(beside.sum()) < min_share * n_valid:
         return _median(values[valid])  # box_depth_m's value, from the window read once
     return _median(values[beside])
-
-
-def depth_beside_m(
-    depth_m: npt.NDArray[np.floating],
-    box_px: Box,
-    intrinsics: CameraIntrinsics,
-    strip_px: float = 6.0,
-    min_m: float = 0.1,
-    max_m: float = 10.0,
-) -> float | None:
-    """The z-depth [m] of what is seen just beside the box: the median depth of a strip
-    ``strip_px`` wide (pixels of the transmitted image) on each side, over the box's rows,
-    the farther of the two; None when neither side is in the image or has a valid value.
-    An object cannot reach behind the surface seen beside it at that depth (a desk
-    against a wall: the wall beside it); :func:`common.scene.sizes.grown_behind` stops
-    there. A strip with no depth within [``min_m``, ``max_m``] is open: None."""
-    x0, y0, x1, y1 = box_px
-    out: list[float] = []
-    for a, b in ((x0 - strip_px, x0), (x1, x1 + strip_px)):
-        a, b = max(0.0, a), min(float(intrinsics.width_px), b)
-        if b - a < 1.0:
-            continue
-        z = box_depth_m(depth_m, (a, y0, b, y1), intrinsics, min_m, max_m)
-        if z is None:
-            return None  # open on that side: nothing bounds the object there
-        out.append(z)
-    return max(out) if out else None

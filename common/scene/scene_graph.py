@@ -30,7 +30,6 @@ from common.scene.params import PerceptionParams, VerificationParams
 from common.scene.projection import (
     box_depth_beside_m,
     box_depth_m,
-    depth_beside_m,
     occluders_of,
     project_box,
     surface_points,
@@ -193,11 +192,6 @@ class SceneGraphBuilder:
                     index, boxes, depths, p.footprint_occluder_gap_m, p.footprint_occluder_overlap
                 ),
             )
-            beside = (
-                depth_beside_m(depth_m, det.box_px, intrinsics, 6.0, p.depth_min_m, p.depth_max_m)
-                if p.footprint_behind
-                else None
-            )
             obs = Observation(
                 category,
                 x_m,
@@ -205,7 +199,6 @@ class SceneGraphBuilder:
                 det.confidence,
                 surface or ((x_m, y_m),),
                 (pose.x_m, pose.y_m),
-                None if beside is None else max(0.0, beside - z),
             )
             before = self.prototypes
             self.prototypes, used = fuse(

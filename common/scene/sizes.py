@@ -21,12 +21,9 @@ more), else of its long side (a face partly hidden counts as narrow: the long si
 cautious one). The face is shifted along u by that depth less what the footprint already
 spans along u, and the grown footprint is the hull of the footprint and every view's
 shifted face: a fridge seen from its front reaches 1 m behind it; seen from its front and
-its side, the side's shift stops where the front already reaches. The depth is at most
-the room behind the face: the depth seen just beside the box less the box's depth
-(``projection.depth_beside_m``), since the object cannot reach behind the wall or the
-object seen beside it.
+its side, the side's shift stops where the front already reaches.
 
-Without that bound the cautious long side had a cost, measured on dev houses (``docs/results/table1/
+The cautious long side has a cost, measured on dev houses (``docs/results/table1/
 dev_avoid``): a desk seen end-on, half hidden by a chair, grew 0.9 m across the wall it
 stands against, and its forbidden discs closed the corridor beyond (house_01 ended
 INFEASIBLE, shut in, where it was a false accept before); the short side alone (depth S
@@ -44,10 +41,6 @@ from common.polygon import convex_hull
 
 #: (long side, short side) [m] of a category's typical object.
 Size = tuple[float, float]
-
-#: A face seen: the unit viewing direction, its surface points [m] and the room [m]
-#: behind it up to what was seen beside the object (None: not bounded).
-Face = tuple[tuple[float, float], Sequence[tuple[float, float]], float | None]
 
 
 @lru_cache(maxsize=1)
@@ -72,25 +65,23 @@ def typical_sizes() -> dict[str, Size]:
 
 def grown_behind(
     footprint: Sequence[tuple[float, float]],
-    faces: Sequence[Face],
+    faces: Sequence[tuple[tuple[float, float], Sequence[tuple[float, float]]]],
     size: Size | None,
 ) -> tuple[tuple[float, float], ...]:
-    """The ``footprint`` [m] and the ``faces`` seen, each shifted behind itself (module
-    docstring), at most by the face's room behind it; the footprint unchanged without a
-    face or a size."""
+    """The ``footprint`` [m] and the ``faces`` seen, (unit viewing direction, surface
+    points [m]) per view, each shifted behind itself (module docstring); the footprint
+    unchanged without a face or a size."""
     if not footprint or not faces or size is None:
         return tuple(footprint)
     long_m, short_m = size
     points = list(footprint)
     grew = False
-    for (ux, uy), face, room_m in faces:
+    for (ux, uy), face in faces:
         if not face:
             continue
         along = [x * ux + y * uy for x, y in footprint]
         across = [-x * uy + y * ux for x, y in face]
         depth_m = short_m if max(across) - min(across) >= (long_m + short_m) / 2.0 else long_m
-        if room_m is not None:
-            depth_m = min(depth_m, room_m)
         shift_m = depth_m - (max(along) - min(along))
         if shift_m > 1e-6:
             points += [(x + shift_m * ux, y + shift_m * uy) for x, y in face]

@@ -10,13 +10,7 @@ import pytest
 from common.msgs import CameraIntrinsics, Pose2D
 from common.polygon import polygon_distances
 from common.scene.fusion import Observation, fuse
-from common.scene.projection import (
-    box_depth_beside_m,
-    box_depth_m,
-    depth_beside_m,
-    occluders_of,
-    surface_points,
-)
+from common.scene.projection import box_depth_beside_m, box_depth_m, occluders_of, surface_points
 from common.scene.sizes import grown_behind, typical_sizes
 
 K = CameraIntrinsics(width_px=160, height_px=120, fx_px=80.0, fy_px=80.0, cx_px=80.0, cy_px=60.0)
@@ -254,9 +248,9 @@ def test_a_fridge_seen_from_its_front_is_avoided_to_its_back() -> None:
 def test_a_sofa_seen_along_its_long_side_grows_by_its_short_side() -> None:
     long_m, short_m = typical_sizes()["sofa"]
     face = tuple((x, 0.0) for x in np.linspace(0.0, long_m, 7))
-    grown = grown_behind(face, [((0.0, 1.0), face, None)], (long_m, short_m))
+    grown = grown_behind(face, [((0.0, 1.0), face)], (long_m, short_m))
     assert max(y for _, y in grown) == pytest.approx(short_m)
-    assert grown_behind(face, [((0.0, 1.0), face, None)], None) == face
+    assert grown_behind(face, [((0.0, 1.0), face)], None) == face
 
 
 def test_a_narrow_face_grows_by_the_long_side_less_what_the_footprint_spans() -> None:
@@ -264,32 +258,8 @@ def test_a_narrow_face_grows_by_the_long_side_less_what_the_footprint_spans() ->
     partly hidden): the cautious depth is the long side, less the footprint's own depth."""
     long_m, short_m = typical_sizes()["desk"]
     face = tuple((x, 0.0) for x in np.linspace(0.0, short_m, 5))
-    grown = grown_behind(face, [((0.0, 1.0), face, None)], (long_m, short_m))
+    grown = grown_behind(face, [((0.0, 1.0), face)], (long_m, short_m))
     assert max(y for _, y in grown) == pytest.approx(long_m)
     deep = (*face, (0.0, 0.5), (short_m, 0.5))  # already 0.5 m deep along the view
-    grown = grown_behind(deep, [((0.0, 1.0), face, None)], (long_m, short_m))
+    grown = grown_behind(deep, [((0.0, 1.0), face)], (long_m, short_m))
     assert max(y for _, y in grown) == pytest.approx(long_m - 0.5)
-
-
-def test_a_face_does_not_grow_past_the_wall_seen_beside_it() -> None:
-    """dev house_01: a desk's long side, half hidden by a chair, looked like its end; its
-    face grew by the long side (1.4 m) across the wall 0.45 m behind it, and its
-    forbidden discs closed the corridor beyond. The wall seen beside the box bounds it."""
-    long_m, short_m = typical_sizes()["desk"]
-    face = tuple((x, 0.0) for x in np.linspace(0.0, 0.6, 5))
-    grown = grown_behind(face, [((0.0, 1.0), face, 0.45)], (long_m, short_m))
-    assert max(y for _, y in grown) == pytest.approx(0.45)
-
-
-def test_the_depth_beside_a_box_is_the_farther_side_and_open_when_nothing_is_there() -> None:
-    k = CameraIntrinsics(
-        width_px=320, height_px=240, fx_px=200.0, fy_px=200.0, cx_px=160.0, cy_px=120.0
-    )
-    depth = np.full((240, 320), 3.0, dtype=np.float32)  # a wall 3 m away
-    depth[:, 140:180] = 2.5  # the desk's face
-    depth[:, 120:140] = 1.0  # a chair beside it on the left
-    box = (140.0, 60.0, 180.0, 200.0)
-    assert depth_beside_m(depth, box, k) == pytest.approx(3.0)  # the wall, on the right
-    depth[:, 180:] = np.inf  # nothing on the right within range: open
-    assert depth_beside_m(depth, box, k) is None
-    assert depth_beside_m(depth, (0.0, 60.0, 180.0, 200.0), k) is None  # left edge, right open
