@@ -197,21 +197,14 @@ def view_groups(views: Sequence[View], link_m: float) -> list[list[View]]:
     return [[v for v, g in zip(views, labels, strict=True) if g == group] for group in order]
 
 
-def main_group(views: Sequence[View], link_m: float) -> list[View]:
-    """The views of the main group of :func:`view_groups`."""
-    groups = view_groups(views, link_m)
-    return groups[0] if groups else []
-
-
 def other_footprints(
-    views: Sequence[View],
+    groups: Sequence[Sequence[View]],
     max_radius_m: float,
-    inlier_radius_m: float,
     occluding: Occluding = (),
     occluding_tolerance_m: float = 0.1,
 ) -> tuple[tuple[tuple[float, float], ...], ...]:
-    """The footprints of the groups of views other than the main one (:func:`view_groups`,
-    chained within 2 ``inlier_radius_m``): where eq. 4 merged another instance, or a
+    """The footprints of the groups of views other than the main one (``groups``:
+    :func:`view_groups` without its first): where eq. 4 merged another instance, or a
     misplaced detection, into the prototype. Each is the hull of its group's surface
     points within ``max_radius_m`` of the group's median view position, without those on
     an ``occluding`` footprint; the view positions when no point is left. Beyond the
@@ -219,11 +212,11 @@ def other_footprints(
     since two shelving units 2 m apart are one prototype of eq. 4, whose footprint shows
     only the one seen more often."""
     out: list[tuple[tuple[float, float], ...]] = []
-    for group in view_groups(views, 2.0 * inlier_radius_m)[1:]:
+    for group in groups:
         mx, my = median(v[0] for v in group), median(v[1] for v in group)
-        group = without_occluded(group, occluding, occluding_tolerance_m, (mx, my))
-        hull = footprint_of([p for v in group for p in v[2]], mx, my, max_radius_m)
-        out.append(hull or convex_hull([(v[0], v[1]) for v in group]))
+        kept = without_occluded(group, occluding, occluding_tolerance_m, (mx, my))
+        hull = footprint_of([p for v in kept for p in v[2]], mx, my, max_radius_m)
+        out.append(hull or convex_hull([(v[0], v[1]) for v in kept]))
     return tuple(out)
 
 
@@ -240,13 +233,13 @@ def consistent_footprint(
     within ``max_radius_m`` of that median and, from three views on, within
     ``support_radius_m`` of a point of another view (one column's depth taken from
     something in front is seen once; a face of the object, again); with fewer than three
-    views, of all views. Only the views of the main group count (:func:`main_group`:
-    two instances merged by eq. 4's 2.5 m radius are not one footprint). Points on an
+    views, of all views. ``views`` are one group, the main one of :func:`view_groups`
+    (two instances merged by eq. 4's 2.5 m radius are not one footprint), which
+    :func:`fuse` forms once for every footprint it makes. Points on an
     ``occluding`` footprint (within ``occluding_tolerance_m``) that does not contain the
     median view position are left out first."""
     if not views:
         return ()
-    views = main_group(views, 2.0 * inlier_radius_m)
     mx, my = median(v[0] for v in views), median(v[1] for v in views)
     views = without_occluded(views, occluding, occluding_tolerance_m, (mx, my))
     if len(views) < 3:
@@ -270,19 +263,18 @@ def consistent_footprint(
 
 def behind_footprint(
     footprint: Sequence[tuple[float, float]],
-    views: Sequence[View],
-    inlier_radius_m: float,
+    main_views: Sequence[View],
     size: Size | None,
     tolerance_m: float = 0.1,
 ) -> tuple[tuple[float, float], ...]:
-    """The footprint grown behind the faces the main group of views saw
-    (:func:`common.scene.sizes.grown_behind`): each view's surface points within
+    """The footprint grown behind the faces the main group of views (``main_views``)
+    saw (:func:`common.scene.sizes.grown_behind`): each view's surface points within
     ``tolerance_m`` of the footprint (those it was made of, not a column left out), with
     the view's direction from the camera to its detection."""
     if size is None or not footprint:
         return tuple(footprint)
     seen: list[tuple[tuple[float, float], tuple[tuple[float, float], ...]]] = []
-    for x, y, points, seen_from in main_group(views, 2.0 * inlier_radius_m):
+    for x, y, points, seen_from in main_views:
         if seen_from is None or not points:
             continue
         dx, dy = x - seen_from[0], y - seen_from[1]
@@ -320,14 +312,18 @@ def fuse(
     (:func:`behind_footprint`); the belief is the caller's (once per keyframe)."""
     view: View = (obs.x_m, obs.y_m, obs.surface, obs.seen_from)
     index = nearest_same_category(prototypes, obs, merge_radius_m)
-    if index is None:
-        footprint = consistent_footprint(
-            (view,),
-            footprint_max_radius_m,
-            inlier_radius_m,
-            occluding=occluding,
-            occluding_tolerance_m=occluding_tolerance_m,
-        )
+    proto = prototypes[index] if index is not None else None
+    views = (*proto.views, view)[-MAX_VIEWS:] if proto is not None else (view,)
+    groups = view_groups(views, 2.0 * inlier_radius_m)  # once, for every footprint below
+    footprint = consistent_footprint(
+        groups[0],
+        footprint_max_radius_m,
+        inlier_radius_m,
+        occluding=occluding,
+        occluding_tolerance_m=occluding_tolerance_m,
+    )
+    behind = behind_footprint(footprint, groups[0], behind_size) if behind_size else ()
+    if index is None or proto is None:
         new = Prototype(
             next_id,
             obs.category,
@@ -335,23 +331,12 @@ def fuse(
             obs.y_m,
             obs.confidence,
             footprint=footprint,
-            behind=behind_footprint(footprint, (view,), inlier_radius_m, behind_size)
-            if behind_size is not None
-            else (),
+            behind=behind,
             log_odds=initial_log_odds,
-            views=(view,),
+            views=views,
         )
         return (*prototypes, new), next_id
-    proto = prototypes[index]
     n = proto.times_seen
-    views = (*proto.views, view)[-MAX_VIEWS:]
-    footprint = consistent_footprint(
-        views,
-        footprint_max_radius_m,
-        inlier_radius_m,
-        occluding=occluding,
-        occluding_tolerance_m=occluding_tolerance_m,
-    )
     merged = replace(
         proto,
         x_m=(proto.x_m * n + obs.x_m) / (n + 1),
@@ -359,11 +344,9 @@ def fuse(
         confidence=max(proto.confidence, obs.confidence),
         times_seen=n + 1,
         footprint=footprint,
-        behind=behind_footprint(footprint, views, inlier_radius_m, behind_size)
-        if behind_size is not None
-        else (),
+        behind=behind,
         other_footprints=other_footprints(
-            views, footprint_max_radius_m, inlier_radius_m, occluding, occluding_tolerance_m
+            groups[1:], footprint_max_radius_m, occluding, occluding_tolerance_m
         )
         if other_groups
         else (),

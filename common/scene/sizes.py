@@ -24,11 +24,11 @@ shifted face: a fridge seen from its front reaches 1 m behind it; seen from its 
 its side, the side's shift stops where the front already reaches.
 
 The cautious long side has a cost, measured on dev houses (``docs/results/table1/
-dev_avoid``): a desk seen end-on, half hidden by a chair, grew 0.9 m across the wall it
-stands against, and its forbidden discs closed the corridor beyond (house_01 ended
-INFEASIBLE, shut in, where it was a false accept before); the short side alone (depth S
-for every face) left the fridge of house_06 0.3 m short, and the robot passed its back
-inside its range.
+dev_avoid``): a desk whose long side, half hidden by a chair, looked as narrow as its
+end grew 0.9 m across the wall it stands against, and its forbidden discs closed the
+corridor beyond (house_01 ended INFEASIBLE, shut in, where it was a false accept before);
+the short side alone (depth S for every face) left the fridge of house_06 0.3 m short,
+and the robot passed its back inside its range.
 """
 
 from __future__ import annotations

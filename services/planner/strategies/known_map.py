@@ -63,7 +63,7 @@ from services.planner.strategies.base import (
     target_spot,
 )
 from services.planner.strategies.exploration import forbidden_regions
-from services.planner.strategies.tour import TourCache, Visit, tour_decision
+from services.planner.strategies.tour import TourCache, Visit, reach_m, tour_decision
 from services.planner.world_model import MissionView, PlanningInputs
 
 #: Clearance [m] kept beyond r_visit from forbidden objects: the true footprints are
@@ -209,13 +209,13 @@ class KnownMap:
         spot (the margin every mission waypoint keeps); the visit's object when each has
         one."""
         r_visit = settings.mission.r_visit_m
-        here = np.array([visit.spot], dtype=np.float64)
-
-        def distance(o: ObjectNode) -> float:
-            footprint = o.footprint_xy_m or ((o.x_m, o.y_m),)
-            return float(polygon_distances(here, footprint)[0])
-
-        in_range = [o for o in self.oracle.objects if distance(o) <= r_visit]
+        categories = {mission.category(a) for a in mission.atom_specs}
+        near = {  # true instances of the mission's categories -> distance to the spot [m]
+            o.object_id: (o, d)
+            for o in self.oracle.objects
+            if o.category in categories and (d := reach_m(o, visit.spot)) <= r_visit
+        }
+        in_range = [o for o, _ in near.values()]
         true_atoms = {
             a
             for a in mission.atom_specs
@@ -229,14 +229,15 @@ class KnownMap:
         }
         candidates = sorted(
             (o for o in in_range if o.category in needed),
-            key=lambda o: (o.object_id != visit.obj.object_id, distance(o)),
+            key=lambda o: (o.object_id != visit.obj.object_id, near[o.object_id][1]),
         )
         # The margin of target_spot: the follower stops short of its goal (house_19: the
         # desk's estimate 0.73 m from the spot, 0.84 m from where the robot stood).
         within = APPROACH_FRACTION * r_visit
         for true_obj in candidates:
             if not any(
-                e.category == true_obj.category and distance(e) <= within for e in estimates
+                e.category == true_obj.category and reach_m(e, visit.spot) <= within
+                for e in estimates
             ):
                 return true_obj
         return visit.obj
