@@ -13,9 +13,18 @@ from typing import Any, TypeVar, overload
 import msgpack
 from pydantic import ValidationError
 
-from common.msgs import MESSAGE_TYPES, Message
+from common.msgs import MESSAGE_TYPES, Message, SceneGraph
 
 M = TypeVar("M", bound=Message)
+
+#: Fields holding a tuple of wire models that their publisher re-sends mostly unchanged
+#: (the scene graph at every tick, 10 Hz, its nodes rebuilt only for the prototypes that
+#: changed): each element's bytes are kept, by the element's identity, from one encoding of
+#: the field to the next. Models are immutable, so the same object packs the same.
+_ELEMENT_CACHED_FIELDS: dict[type[Message], tuple[str, ...]] = {
+    SceneGraph: ("objects", "rooms"),
+}
+_element_bytes: dict[tuple[type[Message], str], dict[int, tuple[object, bytes]]] = {}
 
 
 class DecodeError(ValueError):
@@ -24,9 +33,43 @@ class DecodeError(ValueError):
 
 def encode(message: Message) -> bytes:
     """Serialize a message to msgpack bytes."""
+    cls = type(message)
+    cached = _ELEMENT_CACHED_FIELDS.get(cls)
+    if cached is not None:
+        return _encode_reusing(message, cached)
     body = message.model_dump(mode="python")
-    packed: bytes = msgpack.packb([type(message).__name__, body], use_bin_type=True)
+    packed: bytes = msgpack.packb([cls.__name__, body], use_bin_type=True)
     return packed
+
+
+def _encode_reusing(message: Message, cached: tuple[str, ...]) -> bytes:
+    """The bytes of :func:`encode`'s ``packb([name, model_dump])``, written piecewise: a
+    msgpack array is its header followed by its elements' encodings, so the ``cached``
+    fields' elements are packed only when they are not the objects of the field's last
+    encoding."""
+    cls = type(message)
+    rest = message.model_dump(mode="python", exclude=set(cached))
+    packer = msgpack.Packer(use_bin_type=True)
+    names = [n for n in cls.model_fields if n in cached or n in rest]
+    parts = [packer.pack_array_header(2), packer.pack(cls.__name__)]
+    parts.append(packer.pack_map_header(len(names)))
+    for name in names:
+        parts.append(packer.pack(name))
+        if name not in cached:
+            parts.append(packer.pack(rest[name]))
+            continue
+        before = _element_bytes.get((cls, name), {})
+        now: dict[int, tuple[object, bytes]] = {}
+        elements = getattr(message, name)
+        parts.append(packer.pack_array_header(len(elements)))
+        for element in elements:
+            kept = before.get(id(element))
+            if kept is None or kept[0] is not element:
+                kept = (element, packer.pack(element.model_dump(mode="python")))
+            now[id(element)] = kept
+            parts.append(kept[1])
+        _element_bytes[(cls, name)] = now
+    return b"".join(parts)
 
 
 def _unpack(payload: bytes) -> tuple[str, dict[str, Any]]:

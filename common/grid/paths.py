@@ -265,7 +265,7 @@ def plan_route(
         component = label == own
         for widen in (2, 6):
             grown = ndimage.binary_dilation(corridor_c, iterations=widen)
-            fine = np.kron(grown, np.ones((fac, fac), dtype=bool))[: info.rows, : info.cols]
+            fine = grown.repeat(fac, axis=0).repeat(fac, axis=1)[: info.rows, : info.cols]
             cells = _fine_path(fine & component, info, start_cell, goal_cell)
             if cells is not None:
                 break

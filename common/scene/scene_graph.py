@@ -89,6 +89,9 @@ class SceneGraphBuilder:
             ]
             | None
         ) = None
+        #: The wire node of each prototype last published, by the prototype's identity
+        #: (a prototype is immutable and its node a function of it alone).
+        self._object_nodes: dict[int, tuple[Prototype, ObjectNode]] = {}
 
     def canonical_related(self, labels: Iterable[str]) -> tuple[str, ...]:
         """L_rel labels as canonical room types or categories, duplicates dropped."""
@@ -322,6 +325,24 @@ class SceneGraphBuilder:
         self._published = (self.rooms, published)
         return published
 
+    def _object_node(self, o: Prototype) -> ObjectNode:
+        return ObjectNode(
+            object_id=o.object_id,
+            category=o.category,
+            x_m=o.x_m,
+            y_m=o.y_m,
+            confidence=min(1.0, max(0.0, o.confidence)),
+            times_seen=o.times_seen,
+            room_id=o.room_id,
+            footprint_xy_m=tuple((round(x, 3), round(y, 3)) for x, y in o.footprint),
+            other_footprints_xy_m=tuple(
+                tuple((round(x, 3), round(y, 3)) for x, y in fp) for fp in o.other_footprints
+            ),
+            behind_xy_m=tuple((round(x, 3), round(y, 3)) for x, y in o.behind),
+            existence=round(self.belief(o), 4),
+            retired=o.retired,
+        )
+
     def to_message(self, header: Header) -> SceneGraph:
         """The graph as a wire message (its nodes rebuilt only when the layers changed)."""
         cached = self._nodes
@@ -329,25 +350,16 @@ class SceneGraphBuilder:
             return SceneGraph(
                 header=header, objects=cached[2], rooms=cached[3], related=dict(self.related)
             )
-        objects = tuple(
-            ObjectNode(
-                object_id=o.object_id,
-                category=o.category,
-                x_m=o.x_m,
-                y_m=o.y_m,
-                confidence=min(1.0, max(0.0, o.confidence)),
-                times_seen=o.times_seen,
-                room_id=o.room_id,
-                footprint_xy_m=tuple((round(x, 3), round(y, 3)) for x, y in o.footprint),
-                other_footprints_xy_m=tuple(
-                    tuple((round(x, 3), round(y, 3)) for x, y in fp) for fp in o.other_footprints
-                ),
-                behind_xy_m=tuple((round(x, 3), round(y, 3)) for x, y in o.behind),
-                existence=round(self.belief(o), 4),
-                retired=o.retired,
-            )
-            for o in self.prototypes
-        )
+        previous = self._object_nodes
+        nodes: dict[int, tuple[Prototype, ObjectNode]] = {}
+        built: list[ObjectNode] = []
+        for o in self.prototypes:
+            kept = previous.get(id(o))
+            node = kept[1] if kept is not None and kept[0] is o else self._object_node(o)
+            nodes[id(o)] = (o, node)
+            built.append(node)
+        self._object_nodes = nodes
+        objects = tuple(built)
         rooms = tuple(
             RoomNode(
                 room_id=r.room_id,

@@ -34,6 +34,7 @@ Pure; lengths in metres, times in seconds.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -56,6 +57,7 @@ Point = tuple[float, float]
 _DWELL_EPS_S = 1e-6
 
 
+@functools.lru_cache(maxsize=4096)
 def normalise_category(category: str) -> str:
     """Lower case, single spaces: "Dining  Table" -> "dining table" (the judge and the
     mission monitor compare categories the same way)."""

@@ -36,6 +36,7 @@ from common.ltlf.parser import LtlfSyntaxError
 from common.msgs import (
     Ack,
     MissionSpec,
+    ObjectNode,
     Plan,
     Pose2D,
     PoseStamped,
@@ -51,6 +52,11 @@ DEFAULT_MISSION = Path(__file__).resolve().parents[2] / "missions" / "find_fridg
 _STATE_FORMAT = 1
 #: The automaton is re-sent this often [ticks] besides on every change of mission.
 DFA_REPEAT_TICKS = 20
+
+
+def _same_nodes(a: tuple[ObjectNode, ...], b: tuple[ObjectNode, ...] | None) -> bool:
+    """Whether two tuples hold the same node objects (identity: nodes are immutable)."""
+    return b is not None and len(a) == len(b) and all(x is y for x, y in zip(a, b, strict=True))
 
 
 class MissionService:
@@ -82,6 +88,7 @@ class MissionService:
         self._resume()
         self.pose: Pose2D | None = None
         self.objects: list[SceneObject] = []
+        self._objects_of: tuple[ObjectNode, ...] | None = None
         self._publish_dfa = True
         self._first_tick = True
         self._persisted: dict[str, Any] | None = None
@@ -205,8 +212,11 @@ class MissionService:
             assert isinstance(latest, PoseStamped)
             self.pose = latest.pose
         scene = ctx.latest(keys.scene_graph(self.robot))
-        if isinstance(scene, SceneGraph):
+        if isinstance(scene, SceneGraph) and not _same_nodes(scene.objects, self._objects_of):
+            # The in-memory bus hands on the publisher's message, whose nodes are the same
+            # objects while no prototype changed: the list made from them stays valid.
             self.objects = self.scene_objects(scene)
+            self._objects_of = scene.objects
         plan = ctx.latest(keys.plan(self.robot))
         if isinstance(plan, Plan):
             self.frontiers_remain = not plan.exploration_done

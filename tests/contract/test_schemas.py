@@ -201,6 +201,48 @@ def test_schema_matches_snapshot_or_version_bumped(name: str) -> None:
     )
 
 
+def test_scene_graph_reusing_its_nodes_encodes_the_same_bytes() -> None:
+    """The scene graph's nodes are packed once while they are the same objects
+    (``codec._encode_reusing``): the bytes are those of packing the whole dump, whichever
+    nodes were kept, replaced, added or dropped since the last encoding."""
+    import msgpack
+
+    def node(i: int, x: float) -> ObjectNode:
+        return ObjectNode(
+            object_id=i,
+            category="chair" if i % 2 else "dining table",
+            x_m=x,
+            y_m=-x,
+            confidence=0.8,
+            times_seen=i + 1,
+            room_id=None if i % 3 else 2,
+            footprint_xy_m=((x, 0.0), (x + 0.5, 0.25), (x, 0.5)),
+            other_footprints_xy_m=(((x, 1.0), (x + 1.0, 1.0), (x, 2.0)),) if i % 2 else (),
+            existence=0.5,
+        )
+
+    room = RoomNode(room_id=2, room_type="kitchen", x_m=1.0, y_m=2.0, extent_m=3.0, n_keyframes=4)
+    nodes = [node(i, 0.1 * i) for i in range(6)]
+    graphs = [
+        (tuple(nodes), ()),
+        (tuple(nodes), (room,)),  # the same nodes again
+        ((*nodes[:2], node(2, 9.0), *nodes[3:]), (room,)),  # one replaced
+        ((*nodes[1:], node(7, 1.5)), (room,)),  # one dropped, one added
+        ((), ()),
+        (tuple(nodes), (room,)),
+    ]
+    for seq, (objects, rooms) in enumerate(graphs):
+        msg = SceneGraph(
+            header=H.model_copy(update={"seq": seq}),
+            objects=objects,
+            rooms=rooms,
+            related={"fridge": ("microwave", "kitchen")},
+        )
+        whole = msgpack.packb(["SceneGraph", msg.model_dump(mode="python")], use_bin_type=True)
+        assert codec.encode(msg) == whole
+        assert codec.decode(codec.encode(msg), SceneGraph) == msg
+
+
 def test_wrong_type_is_a_decode_error() -> None:
     with pytest.raises(DecodeError):
         codec.decode(codec.encode(EXAMPLES[0]), LaserScan)
