@@ -167,3 +167,14 @@ class Settings(BaseSettings):
         if forced is not None:
             return forced
         return self.strategy in VERIFIED_STRATEGIES
+
+    @property
+    def credit_radius_m(self) -> float:
+        """The distance [m] within which an atom the mission needs true is credited:
+        r_visit (the paper), less ``verification.credit_margin_m`` under verify before
+        credit."""
+        r_visit = self.mission.r_visit_m
+        v = self.verification
+        if self.verified and v.verify_credit and v.credit_margin_m > 0:
+            return max(0.0, r_visit - v.credit_margin_m)
+        return r_visit

@@ -168,6 +168,14 @@ class VerificationParams(BaseModel):
     confirm_at: float = Field(default=0.85, gt=0, lt=1)
     #: ... and below which it is retired.
     retire_below: float = Field(default=0.12, gt=0, lt=1)
+    #: With ``verify_credit``, an atom the mission needs true (one that occurs only
+    #: positively) is credited only while the robot is within r_visit less this [m] of a
+    #: confirmed object's estimated footprint, and mission waypoints stand this much
+    #: closer: an estimate lies 0.1-0.2 m off the true object (the faces seen from one
+    #: side, a depth taken at an edge), and a stay at the edge of r_visit of the estimate
+    #: is then one outside r_visit of the object (dev house_00: a floor lamp credited
+    #: from 0.74 m of its estimate, 0.91 m of the lamp). Negated atoms keep r_visit.
+    credit_margin_m: float = Field(default=0.2, ge=0)
     #: While the robot stands still, a keyframe every this long [s] (0: never), so the
     #: target of a dwell is looked at again.
     still_keyframe_period_s: float = Field(default=1.0, ge=0)

@@ -52,6 +52,7 @@ from common.ltlf.compiler import compile_ltlf
 from common.ltlf.dfa import Dfa, StateId, step
 from common.ltlf.mission_file import atom_dwell_s, mission_formula, one_object_symbols
 from common.ltlf.params import MissionParams
+from common.ltlf.semantics import atom_polarity
 from common.msgs import AtomCredit, DfaTransition, Header, MissionSpec, MissionState
 from common.polygon import polygon_distances
 from common.world.judge import normalise_category
@@ -179,14 +180,25 @@ class MissionModel:
     symbols: tuple[frozenset[str], ...] = ()
     #: Verify before credit: the belief an object in range needs (None: the paper's rule).
     confirm_at: float | None = None
+    #: Verify before credit: the radius [m] within which the ``positive_atoms`` are
+    #: credited (``VerificationParams.credit_margin_m``; None: r_visit, the paper's).
+    credit_radius_m: float | None = None
+    #: The atoms that occur only positively in the mission (the NNF of its formula).
+    positive_atoms: frozenset[str] = frozenset()
 
     @classmethod
     def from_spec(
-        cls, spec: MissionSpec, params: MissionParams, confirm_at: float | None = None
+        cls,
+        spec: MissionSpec,
+        params: MissionParams,
+        confirm_at: float | None = None,
+        credit_radius_m: float | None = None,
     ) -> MissionModel:
         """Compile the mission (ValueError / LtlfSyntaxError on a bad formula)."""
         formula = mission_formula(spec)
         dfa = compile_ltlf(formula, tuple(spec.atoms), limits=params.compile_limits)
+        polarity = atom_polarity(formula)
+        strict = credit_radius_m is not None and credit_radius_m < params.r_visit_m
         dwell = atom_dwell_s(spec, params.tau_visit_s)
         margin = params.dwell_margin_s
         props = {
@@ -205,6 +217,8 @@ class MissionModel:
             blocking_states(dfa),
             one_object_symbols(spec, dwell),
             confirm_at,
+            credit_radius_m if credit_radius_m is not None and strict else None,
+            frozenset(a for a, (pos, neg) in polarity.items() if pos and not neg),
         )
 
     def infeasible(
@@ -228,10 +242,15 @@ class MissionModel:
         return set(self.nearby(x_m, y_m, objects))
 
     def nearby(
-        self, x_m: float, y_m: float, objects: Iterable[SceneObject]
+        self,
+        x_m: float,
+        y_m: float,
+        objects: Iterable[SceneObject],
+        radius_m: float | None = None,
     ) -> dict[str, SceneObject]:
-        """Per category with an instance within r_visit of (x_m, y_m), the instance of
-        highest belief among them (the first of equals)."""
+        """Per category with an instance within ``radius_m`` (default r_visit) of (x_m,
+        y_m), the instance of highest belief among them (the first of equals)."""
+        radius = self.r_visit_m if radius_m is None else radius_m
         wanted = {p.category for p in self.propositions.values()}
         near: dict[str, SceneObject] = {}
         for obj in objects:
@@ -241,7 +260,7 @@ class MissionModel:
             best = near.get(category)
             if best is not None and best.belief >= obj.belief:
                 continue
-            if obj.within(x_m, y_m, self.r_visit_m):
+            if obj.within(x_m, y_m, radius):
                 near[category] = obj
         return near
 
@@ -268,12 +287,16 @@ class MissionModel:
         """One monitor step with the robot at (x_m, y_m) seeing ``objects``."""
         if state.done:
             return state
+        objects = list(objects)
         near = self.nearby(x_m, y_m, objects)
+        strict = near
+        if self.credit_radius_m is not None and self.positive_atoms:
+            strict = self.nearby(x_m, y_m, objects, self.credit_radius_m)
         stay: dict[str, float] = {}
         true: list[str] = []
         credits: list[AtomCredit] = []
         for atom, prop in self.propositions.items():
-            obj = near.get(prop.category)
+            obj = (strict if atom in self.positive_atoms else near).get(prop.category)
             if obj is None:
                 continue
             previous = state.stay_s.get(atom)
@@ -346,9 +369,13 @@ class MissionMonitor:
 
     @classmethod
     def from_spec(
-        cls, spec: MissionSpec, params: MissionParams, confirm_at: float | None = None
+        cls,
+        spec: MissionSpec,
+        params: MissionParams,
+        confirm_at: float | None = None,
+        credit_radius_m: float | None = None,
     ) -> MissionMonitor:
-        return cls(MissionModel.from_spec(spec, params, confirm_at))
+        return cls(MissionModel.from_spec(spec, params, confirm_at, credit_radius_m))
 
     def step(
         self,

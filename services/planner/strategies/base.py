@@ -134,9 +134,11 @@ def target_spot(
 ) -> tuple[float, float] | None:
     """Where the robot stands to be within r_visit of ``obj`` (paper §IV-C, W_m): a
     reachable spot within APPROACH_FRACTION r_visit of the object's estimated footprint
-    (of its position when it has none), the distance the monitor measures; None if none.
+    (of its position when it has none), the distance the monitor measures, less the
+    credit margin of verify before credit (``Settings.credit_radius_m``); None if none.
     Every strategy places its mission waypoints with this one function."""
-    within = APPROACH_FRACTION * settings.mission.r_visit_m
+    r_visit = settings.mission.r_visit_m
+    within = APPROACH_FRACTION * r_visit - (r_visit - settings.credit_radius_m)
     if obj.footprint_xy_m:
         return geometry.approach_footprint(obj.footprint_xy_m, within)
     return geometry.approach_point(obj.x_m, obj.y_m, within)

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from common.ltlf.params import MissionParams
 from common.msgs import AtomSpec, Header, MissionSpec, ObjectNode, SceneGraph
+from common.polygon import polygon_distances
 from common.settings import Settings
 from services.mission.monitor import MissionMonitor, SceneObject
 from services.mission.node import MissionService
+from services.planner.geometry import PlanningGeometry
+from services.planner.strategies.base import target_spot
+from tests.services.planner.test_footprint_reach import BED, bed, corner_room
 
 DT = 0.1
 PARAMS = MissionParams(dwell_margin_s=0.0)
@@ -88,3 +93,66 @@ def test_the_service_drops_retired_objects_only_when_verified() -> None:
         verification={"enabled": False},  # type: ignore[arg-type]
     )
     assert not forced_off.verified
+
+
+def _stay_at(mon: MissionMonitor, x_m: float, objects: list[SceneObject], seconds: float) -> None:
+    t = mon.state.stamp_s or 0.0
+    for _ in range(round(seconds / DT)):
+        t += DT
+        mon.step(x_m, 0.0, objects, DT, t)
+
+
+def test_a_needed_atom_is_credited_only_within_the_credit_radius() -> None:
+    """dev house_00: a floor lamp's estimate lay 0.17 m in front of the lamp, and a stay
+    0.74 m from the estimate (0.91 m from the lamp) was credited. Under verify before
+    credit the stay counts only within r_visit less the credit margin; the paper's
+    monitor credits it."""
+    lamp = [SceneObject("floor lamp", 0.0, 0.0, ((0.0, -0.2), (0.0, 0.2)), 4, 0.95)]
+    spec = _spec("F a", a=AtomSpec(object="floor lamp", dwell_s=2.0))
+    strict = MissionMonitor.from_spec(spec, PARAMS, CONFIRM, credit_radius_m=0.55)
+    _stay_at(strict, 0.7, lamp, 5.0)  # in r_visit (0.75 m) of the estimate, not in 0.55
+    assert strict.state.status == "running"
+    assert "a" not in strict.state.stay_s
+    _stay_at(strict, 0.5, lamp, 2.1)
+    assert strict.state.status == "accepted"
+    paper = MissionMonitor.from_spec(spec, PARAMS)
+    _stay_at(paper, 0.7, lamp, 2.1)
+    assert paper.state.status == "accepted"
+
+
+def test_a_negated_atom_keeps_r_visit_under_the_credit_radius() -> None:
+    spec = _spec("F a & G !s", a=AtomSpec(object="floor lamp"), s=AtomSpec(object="sofa"))
+    mon = MissionMonitor.from_spec(spec, PARAMS, CONFIRM, credit_radius_m=0.55)
+    assert mon.model.positive_atoms == frozenset({"a"})
+    _stay_at(mon, 0.7, [SceneObject("sofa", 0.0, 0.0, object_id=2, belief=0.95)], DT)
+    assert mon.state.status == "violated"
+
+
+def test_the_service_and_the_planner_share_the_credit_radius() -> None:
+    """The mission service credits within ``Settings.credit_radius_m``, and the planner's
+    mission waypoints stand the credit margin closer than the paper's, so that the
+    follower's goal tolerance still leaves the robot within the credit radius."""
+    spec = _spec("F f", f=AtomSpec(object="fridge"))
+    verified = Settings(strategy="coexplore_verified")
+    margin = verified.verification.credit_margin_m
+    assert margin > 0
+    assert verified.credit_radius_m == pytest.approx(verified.mission.r_visit_m - margin)
+    assert MissionService(verified, spec).monitor.model.credit_radius_m == pytest.approx(
+        verified.credit_radius_m
+    )
+    paper = Settings(strategy="coexplore")
+    assert paper.credit_radius_m == paper.mission.r_visit_m
+    assert MissionService(paper, spec).monitor.model.credit_radius_m is None
+    off = Settings(strategy="coexplore_verified", verification={"verify_credit": False})  # type: ignore[arg-type]
+    assert off.credit_radius_m == off.mission.r_visit_m
+
+    cells, info = corner_room()
+    spots = {}
+    for name, settings in (("paper", paper), ("verified", verified)):
+        geometry = PlanningGeometry(cells, info, (3.5, 1.0), settings)
+        spot = target_spot(geometry, bed(), settings)
+        assert spot is not None
+        spots[name] = float(polygon_distances(np.array([spot]), BED)[0])
+    tolerance = verified.world.base.goal_tolerance_m
+    assert spots["verified"] + tolerance <= verified.credit_radius_m
+    assert spots["paper"] + tolerance <= paper.mission.r_visit_m
