@@ -148,6 +148,8 @@ class Quality:
     #: share of matched prototypes whose footprint reaches over 0.25 m beyond the truth
     footprint_overreach_over_25cm: float
     footprint_missed_mean_m: float
+    #: The same of the footprint grown behind the faces seen (what forbidden discs cover).
+    grown_missed_mean_m: float
     rooms: int
     true_rooms: int
     keyframes: int
@@ -170,6 +172,7 @@ def evaluate(
     errors: list[float] = []
     overreach: list[float] = []
     missed: list[float] = []
+    grown_missed: list[float] = []
     for d, i, j in sorted(pairs):
         if i not in used_p and j not in used_o:
             used_p.add(i)
@@ -178,6 +181,7 @@ def evaluate(
             over, miss = footprint_errors(graph.objects[i], house.objects[j])
             overreach.append(over)
             missed.append(miss)
+            grown_missed.append(footprint_errors(graph.objects[i], house.objects[j], True)[1])
     seen_idx = {j for j, o in enumerate(house.objects) if o.instance_id in seen}
     categories = {o.category for o in house.objects}
     found = {
@@ -209,6 +213,7 @@ def evaluate(
             sum(o > 0.25 for o in overreach) / len(overreach) if overreach else math.nan
         ),
         footprint_missed_mean_m=statistics.fmean(missed) if missed else math.nan,
+        grown_missed_mean_m=statistics.fmean(grown_missed) if grown_missed else math.nan,
         rooms=len(graph.rooms),
         true_rooms=len(house.rooms),
         keyframes=keyframes,
@@ -216,10 +221,16 @@ def evaluate(
     )
 
 
-def footprint_errors(proto: ObjectNode, obj: WorldObject) -> tuple[float, float]:
+def footprint_errors(
+    proto: ObjectNode, obj: WorldObject, grown: bool = False
+) -> tuple[float, float]:
     """(overreach, missed) [m] of a prototype's footprint estimate against the true one
-    (module docstring); a prototype without a footprint counts as its point."""
-    estimate = list(proto.footprint_xy_m) or [(proto.x_m, proto.y_m)]
+    (module docstring); a prototype without a footprint counts as its point. ``grown``:
+    of the footprint grown behind the faces seen (``behind_xy_m``, which the planner's
+    forbidden discs cover), when there is one."""
+    estimate = list((grown and proto.behind_xy_m) or proto.footprint_xy_m) or [
+        (proto.x_m, proto.y_m)
+    ]
     over = max(obj.distance_to(x, y) for x, y in estimate)
     true_xy = np.asarray(obj.footprint, dtype=np.float64).reshape(-1, 2)
     if len(estimate) >= 3:
@@ -366,6 +377,7 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
                 "footprint_overreach_p90_m",
                 "footprint_overreach_over_25cm",
                 "footprint_missed_mean_m",
+                "grown_missed_mean_m",
             )
         }
         summary["keyframe_s"] = statistics.fmean(per_kf)
@@ -380,7 +392,8 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
             f"{summary['footprint_overreach_mean_m']:.3f} m (p90 "
             f"{summary['footprint_overreach_p90_m']:.3f}, "
             f"{100 * summary['footprint_overreach_over_25cm']:.1f} % > 0.25 m), missed "
-            f"{summary['footprint_missed_mean_m']:.3f} m; {summary['keyframe_s'] * 1e3:.1f} ms "
+            f"{summary['footprint_missed_mean_m']:.3f} m (grown "
+            f"{summary['grown_missed_mean_m']:.3f} m); {summary['keyframe_s'] * 1e3:.1f} ms "
             f"per keyframe = {summary['keyframe_per_round_trip']:.1f} stub round trips"
         )
     bar.close()
