@@ -3,12 +3,18 @@ truth; ``table2`` (No hints, Table II) and ``table4`` (value sweeps, Table IV) s
 
     coexplore bench table1 [--quick] [--houses generated|DIR ...] [--methods a,b]
                            [--families f,g] [--jobs N] [--json F] [--out DIR]
-                           [--pictures] [--replay RESULTS.json]
+                           [--pictures] [--replay RESULTS.json] [--resume]
 
 Each house set gets its own table. ``--out DIR`` (default ``docs/results/<table>``)
 receives, per set, ``results.json`` (the command, seeds, versions, every episode spec and
 record: ``--replay`` reads it), ``table.md``, ``episodes.csv`` and, with ``--pictures``,
 one PNG per episode. See :mod:`bench.benchmark` for the episodes and the metrics.
+
+A long run keeps what it finished: each episode's record is appended to the set's
+``records.jsonl`` as it ends (a run killed outright loses only the episodes under way),
+and ``results.json`` is written at the end or on Ctrl-C / SIGTERM. ``--resume`` runs the
+same command again without the episodes already recorded in ``--out`` (``records.jsonl``
+and ``results.json``) at the same revision: a run of many hours can be done in pieces.
 """
 
 from __future__ import annotations
@@ -174,7 +180,123 @@ def parser(kind: TableKind) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help=f"default docs/results/{kind.name}")
     p.add_argument("--pictures", action="store_true", help="a PNG per episode")
     p.add_argument("--replay", metavar="RESULTS", help="run the episodes of a results.json")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the episodes already recorded in --out at this revision; run the rest",
+    )
     return p
+
+
+JOURNAL = "records.jsonl"
+
+
+@dataclass(frozen=True)
+class Resumed:
+    """What an earlier run of the same set left in its ``--out`` folder."""
+
+    #: Records of planned episodes, by their spec's JSON (one per episode).
+    records: dict[str, EpisodeRecord]
+    #: Wall time [s] of the earlier runs (each run: until its last record).
+    wall_s: float
+    #: Records not reused: another revision, or an episode not in this plan.
+    skipped: int
+
+
+def _spec_key(spec: EpisodeSpec) -> str:
+    return json.dumps(spec.to_json(), sort_keys=True)
+
+
+def load_resumed(out: Path, revision: str, planned: Sequence[EpisodeSpec]) -> Resumed:
+    """The records in ``out`` of episodes in ``planned`` run at ``revision``: from its
+    ``records.jsonl`` (every run's records, each line ``{"run", "revision",
+    "run_wall_s", "record"}``), or from its ``results.json`` when there is no journal
+    (a run before journals). A revision with local changes ("+dirty") is never reused,
+    its code not being known; a line cut short by a kill is skipped."""
+    wanted = {_spec_key(s) for s in planned}
+    found: dict[str, EpisodeRecord] = {}
+    skipped = 0
+    walls: dict[str, float] = {}
+    reusable = not revision.endswith("+dirty")
+
+    def keep(run: str, rev: str, wall_s: float, record: EpisodeRecord) -> None:
+        nonlocal skipped
+        key = _spec_key(record.spec)
+        if not reusable or rev != revision or key not in wanted or key in found:
+            skipped += 1
+            return
+        found[key] = record
+        walls[run] = max(walls.get(run, 0.0), wall_s)
+
+    journal = out / JOURNAL
+    results = out / "results.json"
+    if journal.exists():
+        for line in journal.read_text(encoding="utf-8").splitlines():
+            if not line.strip():
+                continue
+            try:
+                entry = json.loads(line)
+                record = EpisodeRecord.from_json(entry["record"])
+                run, rev = str(entry["run"]), str(entry["revision"])
+                wall = float(entry["run_wall_s"])
+            except (ValueError, KeyError, TypeError):
+                skipped += 1
+                continue
+            keep(run, rev, wall, record)
+    elif results.exists():
+        data = json.loads(results.read_text(encoding="utf-8"))
+        rev = str(data.get("versions", {}).get("revision", ""))
+        wall = float(data.get("wall_time_s", 0.0))
+        for r in data.get("records", []):
+            keep("results.json", rev, wall, EpisodeRecord.from_json(r))
+    return Resumed(found, sum(walls.values()), skipped)
+
+
+def _ends_a_line(path: Path) -> bool:
+    with path.open("rb") as f:
+        f.seek(-1, os.SEEK_END)
+        return f.read(1) == b"\n"
+
+
+class _Recorder:
+    """``run_all``'s callback: the journal line, then the progress line."""
+
+    def __init__(self, journal: Journal, total: int) -> None:
+        self.journal = journal
+        self.progress = Progress(total)
+
+    def __call__(self, record: EpisodeRecord, done: int, total: int) -> None:
+        self.journal.write(record)
+        self.progress(record, done, total)
+
+
+class Journal:
+    """Appends each finished episode's record to ``records.jsonl`` (flushed per line)."""
+
+    def __init__(self, path: Path, revision: str, append: bool) -> None:
+        self.path = path
+        self.revision = revision
+        self.run = f"{time.time():.3f}-{os.getpid()}"
+        self.started = time.monotonic()
+        cut = append and path.exists() and path.stat().st_size > 0 and not _ends_a_line(path)
+        self.file = path.open("a" if append else "w", encoding="utf-8")
+        if cut:  # a line cut short by a kill: the next record starts a line of its own
+            self.file.write("\n")
+
+    def write(
+        self, record: EpisodeRecord, run: str | None = None, wall_s: float | None = None
+    ) -> None:
+        entry = {
+            "run": run or self.run,
+            "revision": self.revision,
+            "run_wall_s": time.monotonic() - self.started if wall_s is None else wall_s,
+            "record": record.to_json(),
+        }
+        self.file.write(json.dumps(entry) + "\n")
+        self.file.flush()
+
+    def close(self) -> None:
+        self.file.close()
 
 
 def _set_name(houses: str) -> str:
@@ -237,20 +359,47 @@ def main_for(kind: TableKind, argv: Sequence[str]) -> int:
         pictures = str(out / "pictures") if args.pictures else None
         if pictures:
             Path(pictures).mkdir(parents=True, exist_ok=True)
+        revision = summary["versions"]["revision"]
+        resumed = Resumed({}, 0.0, 0)
+        if args.resume:
+            resumed = load_resumed(out, revision, specs)
+            print(
+                f"resumed {len(resumed.records)} episodes of revision {revision} from {out} "
+                f"({resumed.skipped} records not reused: another revision or episode)"
+            )
+        journal_existed = (out / JOURNAL).exists()
+        if journal_existed and not args.resume:  # a fresh run: the old journal kept aside
+            (out / JOURNAL).replace(out / (JOURNAL + ".previous"))
+            print(f"a fresh run: the earlier {JOURNAL} is now {JOURNAL}.previous")
+        journal = Journal(out / JOURNAL, revision, append=args.resume and journal_existed)
+        if args.resume and not journal_existed:  # carried over from results.json
+            for record in resumed.records.values():
+                journal.write(record, run="results.json", wall_s=resumed.wall_s)
+        to_run = [s for s in specs if _spec_key(s) not in resumed.records]
         started = time.monotonic()
-        records = run_all(specs, args.jobs, pictures, Progress(len(specs)))
+        try:
+            new_records = run_all(to_run, args.jobs, pictures, _Recorder(journal, len(to_run)))
+        finally:
+            journal.close()
         wall = time.monotonic() - started
-        finished = {id(r.spec) for r in records}
-        keys = {(r.spec.key, r.spec.seed) for r in records}
-        unfinished = [s for s in specs if (s.key, s.seed) not in keys and id(s) not in finished]
+        by_key = dict(resumed.records)
+        by_key.update((_spec_key(r.spec), r) for r in new_records)
+        records = [by_key[k] for k in (_spec_key(s) for s in specs) if k in by_key]
+        unfinished = [s for s in specs if _spec_key(s) not in by_key]
+        wall_all = wall + resumed.wall_s
         cells = metrics(records)
         table = markdown_table(cells)
         sim = sum(r.sim_time_s for r in records)
+        pieces = (
+            f" ({len(resumed.records)} of them from earlier runs of {resumed.wall_s:.0f} s)"
+            if resumed.records
+            else ""
+        )
         header = (
             f"# {kind.title}: {set_name}\n\n`{command}`\n\n"
-            f"{len(records)} of {len(specs)} episodes, wall {wall:.0f} s on {args.jobs} "
-            f"jobs ({sim / wall if wall > 0 else 0:.1f}x real time in all); "
-            f"revision {summary['versions']['revision']}\n\n"
+            f"{len(records)} of {len(specs)} episodes{pieces}, wall {wall_all:.0f} s on "
+            f"{args.jobs} jobs ({sim / wall_all if wall_all > 0 else 0:.1f}x real time in "
+            f"all); revision {revision}\n\n"
         )
         (out / "table.md").write_text(header + table + "\n", encoding="utf-8")
         (out / "episodes.csv").write_text(csv_rows(records), encoding="utf-8")
@@ -260,7 +409,7 @@ def main_for(kind: TableKind, argv: Sequence[str]) -> int:
                     "command": command,
                     "set": set_name,
                     "versions": summary["versions"],
-                    "wall_time_s": wall,
+                    "wall_time_s": wall_all,
                     "records": [r.to_json() for r in records],
                     "unfinished": [s.to_json() for s in unfinished],
                 },
@@ -272,7 +421,7 @@ def main_for(kind: TableKind, argv: Sequence[str]) -> int:
         if unfinished:
             print(f"interrupted: {len(unfinished)} episodes did not run (kept what finished)")
         all_cells[set_name] = {
-            "wall_time_s": wall,
+            "wall_time_s": wall_all,
             "episodes": len(records),
             "cells": [c.__dict__ for c in cells],
         }
