@@ -148,8 +148,12 @@ class Quality:
     #: share of matched prototypes whose footprint reaches over 0.25 m beyond the truth
     footprint_overreach_over_25cm: float
     footprint_missed_mean_m: float
-    #: The same of the footprint grown behind the faces seen (what forbidden discs cover).
+    #: The same of the footprint grown behind the faces seen (what forbidden discs cover):
+    #: the footprint missed, the share missed by more than 0.25 m (the planner's clearance
+    #: beyond r_visit) and the overreach (what the discs close for nothing).
     grown_missed_mean_m: float
+    grown_missed_over_25cm: float
+    grown_overreach_mean_m: float
     rooms: int
     true_rooms: int
     keyframes: int
@@ -173,6 +177,7 @@ def evaluate(
     overreach: list[float] = []
     missed: list[float] = []
     grown_missed: list[float] = []
+    grown_overreach: list[float] = []
     for d, i, j in sorted(pairs):
         if i not in used_p and j not in used_o:
             used_p.add(i)
@@ -181,7 +186,9 @@ def evaluate(
             over, miss = footprint_errors(graph.objects[i], house.objects[j])
             overreach.append(over)
             missed.append(miss)
-            grown_missed.append(footprint_errors(graph.objects[i], house.objects[j], True)[1])
+            grown_over, grown_miss = footprint_errors(graph.objects[i], house.objects[j], True)
+            grown_overreach.append(grown_over)
+            grown_missed.append(grown_miss)
     seen_idx = {j for j, o in enumerate(house.objects) if o.instance_id in seen}
     categories = {o.category for o in house.objects}
     found = {
@@ -214,6 +221,10 @@ def evaluate(
         ),
         footprint_missed_mean_m=statistics.fmean(missed) if missed else math.nan,
         grown_missed_mean_m=statistics.fmean(grown_missed) if grown_missed else math.nan,
+        grown_missed_over_25cm=(
+            sum(m > 0.25 for m in grown_missed) / len(grown_missed) if grown_missed else math.nan
+        ),
+        grown_overreach_mean_m=(statistics.fmean(grown_overreach) if grown_overreach else math.nan),
         rooms=len(graph.rooms),
         true_rooms=len(house.rooms),
         keyframes=keyframes,
@@ -378,6 +389,8 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
                 "footprint_overreach_over_25cm",
                 "footprint_missed_mean_m",
                 "grown_missed_mean_m",
+                "grown_missed_over_25cm",
+                "grown_overreach_mean_m",
             )
         }
         summary["keyframe_s"] = statistics.fmean(per_kf)
@@ -393,7 +406,9 @@ async def _main(args: argparse.Namespace) -> dict[str, Any]:
             f"{summary['footprint_overreach_p90_m']:.3f}, "
             f"{100 * summary['footprint_overreach_over_25cm']:.1f} % > 0.25 m), missed "
             f"{summary['footprint_missed_mean_m']:.3f} m (grown "
-            f"{summary['grown_missed_mean_m']:.3f} m); {summary['keyframe_s'] * 1e3:.1f} ms "
+            f"{summary['grown_missed_mean_m']:.3f} m, "
+            f"{100 * summary['grown_missed_over_25cm']:.1f} % > 0.25 m, overreach "
+            f"{summary['grown_overreach_mean_m']:.3f} m); {summary['keyframe_s'] * 1e3:.1f} ms "
             f"per keyframe = {summary['keyframe_per_round_trip']:.1f} stub round trips"
         )
     bar.close()

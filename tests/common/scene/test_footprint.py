@@ -263,3 +263,59 @@ def test_a_narrow_face_grows_by_the_long_side_less_what_the_footprint_spans() ->
     deep = (*face, (0.0, 0.5), (short_m, 0.5))  # already 0.5 m deep along the view
     grown = grown_behind(deep, [((0.0, 1.0), face)], (long_m, short_m))
     assert max(y for _, y in grown) == pytest.approx(long_m - 0.5)
+
+
+def test_a_desk_seen_over_its_top_grows_from_its_near_face() -> None:
+    """Dev house_00: a desk's box shows its front at 2.0 m in its lower rows, its top
+    receding to 2.6 m and the wall behind it at 2.65 m between its legs: each column's
+    median lies at the desk's back, and grown behind from there the estimate went into
+    the wall while the desk's front stayed out of it. The near face (a low quantile of
+    the column) is its front; grown from it, the estimate reaches from the front to the
+    typical depth behind it."""
+    from common.scene.projection import surface_and_near
+    from common.scene.sizes import grown_from_near
+
+    depth = np.full((120, 160), 6.0)
+    rows = np.arange(20, 100)
+    # rows 20..45: wall, 45..70: the top receding from 2.6 to 2.05 m, 70..100: the front
+    column = np.where(rows < 45, 2.65, np.where(rows < 70, 2.6 - (rows - 45) * 0.022, 2.0))
+    depth[20:100, 40:120] = column[:, None]
+    pose = Pose2D(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+    box = (40.0, 20.0, 120.0, 100.0)
+    median_pts, near_pts = surface_and_near(
+        depth, box, K, pose, 2.4, 7, 0.8, 0.7, near_quantile=0.1
+    )
+    assert len(near_pts) == len(median_pts) >= 5
+    assert all(p[0] > 2.2 for p in median_pts)  # the medians lie at the back
+    assert all(p[0] == pytest.approx(2.0) for p in near_pts)  # the near face: the front
+    # The same columns without a near quantile: the surface points alone.
+    assert surface_and_near(depth, box, K, pose, 2.4, 7, 0.8, 0.7)[1] == ()
+
+    long_m, short_m = 1.4, 0.6
+    face = tuple(near_pts)
+    width = max(p[1] for p in face) - min(p[1] for p in face)
+    assert width >= (long_m + short_m) / 2.0  # a wide face: the desk's long side
+    grown = grown_from_near(median_pts, [((1.0, 0.0), face)], (long_m, short_m))
+    xs = [p[0] for p in grown]
+    assert min(xs) == pytest.approx(2.0)  # from the front ...
+    assert max(xs) == pytest.approx(2.0 + short_m)  # ... to the short side behind it
+    # grown behind from the medians instead, the front is left out
+    behind = grown_behind(median_pts, [((1.0, 0.0), tuple(median_pts))], (long_m, short_m))
+    assert min(p[0] for p in behind) > 2.2
+
+
+def test_views_carry_their_near_face_into_the_grown_footprint() -> None:
+    """``fuse`` with a size prior grows the footprint from the views' near faces when they
+    have them, and from the surface points when they do not (the earlier views of a
+    resumed scene graph)."""
+    size = (1.4, 0.6)
+    back = ((2.5, -0.6), (2.5, 0.0), (2.5, 0.6))
+    front = ((2.0, -0.6), (2.0, 0.0), (2.0, 0.6))
+    with_near = Observation("desk", 2.5, 0.0, 0.9, back, (0.0, 0.0), front)
+    protos, _ = fuse((), with_near, 2.5, 0, behind_size=size)
+    xs = [p[0] for p in protos[0].behind]
+    assert min(xs) == pytest.approx(2.0) and max(xs) == pytest.approx(2.6)
+    without = Observation("desk", 2.5, 0.0, 0.9, back, (0.0, 0.0))
+    protos, _ = fuse((), without, 2.5, 0, behind_size=size)
+    xs = [p[0] for p in protos[0].behind]
+    assert min(xs) == pytest.approx(2.5) and max(xs) == pytest.approx(3.1)
