@@ -51,20 +51,14 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from common.polygon import convex_hull, polygon_distances
-from common.scene.sizes import Size, grown_behind, grown_from_near
+from common.scene.sizes import Size, grown_behind
 
 #: Views (detection position and surface points) a prototype keeps for its footprint.
 MAX_VIEWS = 64
 
 #: A view: where the detection projected (x, y) [m], its surface points [m] and where the
 #: camera stood (x, y) [m], when known.
-View = tuple[
-    float,
-    float,
-    tuple[tuple[float, float], ...],
-    tuple[float, float] | None,
-    tuple[tuple[float, float], ...],
-]
+View = tuple[float, float, tuple[tuple[float, float], ...], tuple[float, float] | None]
 
 #: Footprints of other mapped objects (polygons [m]) whose points a view may hold.
 Occluding = Sequence[Sequence[tuple[float, float]]]
@@ -82,9 +76,6 @@ class Observation:
     surface: tuple[tuple[float, float], ...] = ()
     #: Where the camera stood (x, y) [m] (for :func:`common.scene.sizes.grown_behind`).
     seen_from: tuple[float, float] | None = None
-    #: The surface's columns at their near face [m] (``projection.surface_and_near``;
-    #: empty: not taken): the faces :func:`behind_footprint` grows from.
-    near_surface: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -176,13 +167,9 @@ def without_occluded(
         return list(views)
     out: list[View] = []
     i = 0
-    for x, y, pts, seen_from, near in views:
+    for x, y, pts, seen_from in views:
         keep = ~drop[i : i + len(pts)]
-        kept_near = near
-        if len(near) == len(pts):  # the near face of the columns kept
-            kept_near = tuple(pt for pt, ok in zip(near, keep, strict=True) if ok)
-        kept = tuple(pt for pt, ok in zip(pts, keep, strict=True) if ok)
-        out.append((x, y, kept, seen_from, kept_near))
+        out.append((x, y, tuple(pt for pt, ok in zip(pts, keep, strict=True) if ok), seen_from))
         i += len(pts)
     return out
 
@@ -287,33 +274,19 @@ def behind_footprint(
     if size is None or not footprint:
         return tuple(footprint)
     seen: list[tuple[tuple[float, float], tuple[tuple[float, float], ...]]] = []
-    near_faces: list[tuple[tuple[float, float], tuple[tuple[float, float], ...]]] = []
-    for x, y, points, seen_from, near in main_views:
+    for x, y, points, seen_from in main_views:
         if seen_from is None or not points:
             continue
         dx, dy = x - seen_from[0], y - seen_from[1]
         norm = math.hypot(dx, dy)
         if norm > 1e-9:
             seen.append(((dx / norm, dy / norm), points))
-            near_faces.append(((dx / norm, dy / norm), near if len(near) == len(points) else ()))
     if not seen:
         return tuple(footprint)
     if len(footprint) >= 2:  # one distance query for every view's points
         xy = np.asarray([p for _, points in seen for p in points], dtype=np.float64)
-        on = (polygon_distances(xy, list(footprint)) <= tolerance_m).tolist()
-        kept_seen, kept_near = [], []
-        i = 0
-        for (u, points), (_, near) in zip(seen, near_faces, strict=True):
-            ok = on[i : i + len(points)]
-            i += len(points)
-            kept_seen.append((u, tuple(p for p, k in zip(points, ok, strict=True) if k)))
-            if near:
-                kept_near.append((u, tuple(p for p, k in zip(near, ok, strict=True) if k)))
-        seen, near_faces = kept_seen, kept_near
-    else:
-        near_faces = [f for f in near_faces if f[1]]
-    if near_faces:
-        return grown_from_near(footprint, near_faces, size)
+        near = iter(polygon_distances(xy, list(footprint)) <= tolerance_m)
+        seen = [(u, tuple(p for p in points if next(near))) for u, points in seen]
     return grown_behind(footprint, seen, size)
 
 
@@ -337,7 +310,7 @@ def fuse(
     groups of views (:func:`other_footprints`), and with a ``behind_size`` (the
     category's size prior) the footprint grown behind the faces seen
     (:func:`behind_footprint`); the belief is the caller's (once per keyframe)."""
-    view: View = (obs.x_m, obs.y_m, obs.surface, obs.seen_from, obs.near_surface)
+    view: View = (obs.x_m, obs.y_m, obs.surface, obs.seen_from)
     index = nearest_same_category(prototypes, obs, merge_radius_m)
     proto = prototypes[index] if index is not None else None
     views = (*proto.views, view)[-MAX_VIEWS:] if proto is not None else (view,)

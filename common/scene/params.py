@@ -56,10 +56,6 @@ class PerceptionParams(BaseModel):
     footprint_inner_fraction: float = Field(default=0.8, gt=0, le=1)
     footprint_depth_tolerance_m: float = Field(default=0.5, gt=0)
     footprint_max_radius_m: float = Field(default=1.5, gt=0)
-    #: With ``footprint_behind``: the footprint is grown from each column's near face,
-    #: this quantile of its depth values in the box (``projection.surface_and_near``,
-    #: ``sizes.grown_from_near``); None: from the surface points (``sizes.grown_behind``).
-    footprint_near_quantile: float | None = Field(default=None, gt=0, lt=0.5)
     #: Other detections of the frame (``common/scene/projection.py``): a box's depth is
     #: taken beside the other boxes when enough of it lies there, and its columns that show
     #: a detection standing in front give no surface point: one at least

@@ -52,14 +52,11 @@ def box_depth_m(
     min_m: float = 0.1,
     max_m: float = 10.0,
     inner_fraction: float = 1.0,
-    quantile: float = 0.5,
 ) -> float | None:
     """Median z-depth inside ``box_px`` (pixels of the transmitted image), over the values
     in [min_m, max_m]; ``None`` when there is none. ``depth_m`` is (H, W) or a (W,) row;
     it may have another resolution than the image (the box is scaled to it).
-    ``inner_fraction`` keeps only the central part of the box on each axis; another
-    ``quantile`` than 0.5 takes that order statistic (the k-th smallest value, k =
-    floor(quantile (n - 1)))."""
+    ``inner_fraction`` keeps only the central part of the box on each axis."""
     if depth_m.ndim not in (1, 2):
         raise ValueError(f"depth must be (H, W) or (W,), got shape {depth_m.shape}")
     r0, r1, c0, c1 = _window(depth_m.shape, box_px, intrinsics, inner_fraction)
@@ -68,9 +65,6 @@ def box_depth_m(
     valid = flat[np.isfinite(flat) & (flat >= min_m) & (flat <= max_m)]
     if valid.size == 0:
         return None
-    if quantile != 0.5:
-        k = math.floor(quantile * (valid.size - 1))
-        return float(np.partition(valid, k)[k])
     return _median(valid)
 
 
@@ -118,44 +112,11 @@ def surface_points(
     detection's depth than this one's shows the other object (a chair before a desk, a
     dining table's chairs), and gives no point; otherwise a chair 0.4 m in front of a
     desk, within the tolerance, stretches the desk's footprint 0.4 m towards the robot."""
-    return surface_and_near(
-        depth_m,
-        box_px,
-        intrinsics,
-        pose,
-        box_depth,
-        columns,
-        inner_fraction,
-        tolerance_m,
-        min_m,
-        max_m,
-        occluders,
-    )[0]
-
-
-def surface_and_near(
-    depth_m: npt.NDArray[np.floating],
-    box_px: Box,
-    intrinsics: CameraIntrinsics,
-    pose: Pose2D,
-    box_depth: float,
-    columns: int,
-    inner_fraction: float,
-    tolerance_m: float,
-    min_m: float = 0.1,
-    max_m: float = 10.0,
-    occluders: Sequence[tuple[Box, float]] = (),
-    near_quantile: float | None = None,
-) -> tuple[tuple[tuple[float, float], ...], tuple[tuple[float, float], ...]]:
-    """:func:`surface_points` and, with a ``near_quantile``, the same columns at that
-    quantile of their depth values (the object's near face: a desk seen over its top, its
-    legs showing the wall behind, has its median far back); () without."""
     x0, _, x1, _ = box_px
     cx, hw = (x0 + x1) / 2.0, (x1 - x0) * inner_fraction / 2.0
     us = [cx] if columns == 1 else list(np.linspace(cx - hw, cx + hw, columns))
     step = (2.0 * hw / (columns - 1)) if columns > 1 else (x1 - x0)
     out: list[tuple[float, float]] = []
-    near: list[tuple[float, float]] = []
     for u in us:
         strip: Box = (u - step / 2.0, box_px[1], u + step / 2.0, box_px[3])
         z = box_depth_m(depth_m, strip, intrinsics, min_m, max_m)
@@ -167,13 +128,7 @@ def surface_and_near(
             continue
         col: Box = (u, box_px[1], u, box_px[3])
         out.append(project_box(col, z, intrinsics, pose))
-        if near_quantile is not None:
-            zn = box_depth_m(depth_m, strip, intrinsics, min_m, max_m, quantile=near_quantile)
-            if zn is not None and abs(zn - box_depth) <= tolerance_m and zn < z:
-                near.append(project_box(col, zn, intrinsics, pose))
-            else:
-                near.append(out[-1])
-    return tuple(out), tuple(near)
+    return tuple(out)
 
 
 def occluders_of(

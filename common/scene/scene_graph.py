@@ -32,7 +32,7 @@ from common.scene.projection import (
     box_depth_m,
     occluders_of,
     project_box,
-    surface_and_near,
+    surface_points,
 )
 from common.scene.rooms import RoomCluster, RoomSample, add_sample, rooms_of, sample_counts
 from common.scene.sizes import typical_sizes
@@ -178,7 +178,7 @@ class SceneGraphBuilder:
             x_m, y_m = project_box(det.box_px, z, intrinsics, pose)
             if not category:
                 continue
-            surface, near = surface_and_near(
+            surface = surface_points(
                 depth_m,
                 det.box_px,
                 intrinsics,
@@ -194,7 +194,6 @@ class SceneGraphBuilder:
                 else occluders_of(
                     index, boxes, depths, p.footprint_occluder_gap_m, p.footprint_occluder_overlap
                 ),
-                p.footprint_near_quantile if p.footprint_behind else None,
             )
             obs = Observation(
                 category,
@@ -203,7 +202,6 @@ class SceneGraphBuilder:
                 det.confidence,
                 surface or ((x_m, y_m),),
                 (pose.x_m, pose.y_m),
-                near if surface else (),
             )
             before = self.prototypes
             self.prototypes, used = fuse(

@@ -87,36 +87,3 @@ def grown_behind(
             points += [(x + shift_m * ux, y + shift_m * uy) for x, y in face]
             grew = True
     return convex_hull(points) if grew else tuple(footprint)
-
-
-def grown_from_near(
-    footprint: Sequence[tuple[float, float]],
-    faces: Sequence[tuple[tuple[float, float], Sequence[tuple[float, float]]]],
-    size: Size | None,
-) -> tuple[tuple[float, float], ...]:
-    """The ``footprint`` [m] grown from the near faces seen: per view, (unit viewing
-    direction u, the near-face points [m] of its columns, ``projection.surface_and_near``)
-    the object reaches from the nearest of them along u to the depth of :func:`grown_behind`
-    (the short side for a face as wide as (L + S) / 2, else the long side); the hull of the
-    footprint, the near faces and each near point carried to that far end. Unlike
-    :func:`grown_behind` it starts from the near face, not from the surface's median, which
-    for a desk seen over its top lies at its back (dev house_00: two desks' estimates at
-    their back edges, grown into the wall behind, their front ends passed within range)."""
-    if not footprint or not faces or size is None:
-        return tuple(footprint)
-    long_m, short_m = size
-    points = list(footprint)
-    grew = False
-    for (ux, uy), face in faces:
-        if not face:
-            continue
-        along = [x * ux + y * uy for x, y in face]
-        across = [-x * uy + y * ux for x, y in face]
-        depth_m = short_m if max(across) - min(across) >= (long_m + short_m) / 2.0 else long_m
-        far = min(along) + depth_m
-        for (x, y), a in zip(face, along, strict=True):
-            points.append((x, y))
-            if far - a > 1e-6:
-                points.append((x + (far - a) * ux, y + (far - a) * uy))
-        grew = True
-    return convex_hull(points) if grew else tuple(footprint)
