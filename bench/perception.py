@@ -17,7 +17,10 @@ first), which gives:
   credits a visit within r_visit of the estimate, so an overreach of d lets it credit a
   robot up to r_visit + d from the true object. Mean, 90th percentile and the share of
   matched prototypes over 0.25 m; and the footprint missed: the largest distance [m]
-  from a true vertex to the estimate (what a forbidden disc leaves out).
+  from a true vertex to the estimate (what a forbidden disc leaves out);
+- the same of the footprint grown behind its faces (``ObjectNode.behind_xy_m``, what the
+  planner's forbidden discs cover): missed, the share missed by more than 0.25 m (the
+  clearance kept beyond r_visit) and the overreach (space the discs close for nothing).
 
 Houses: ``--houses N`` generated ones (seeds ``--seed``...), or with ``--houses-dir DIR``
 the first N ProcTHOR house JSON files of that folder in name order from index ``--seed``.
