@@ -217,7 +217,7 @@ class MissionModel:
             blocking_states(dfa),
             one_object_symbols(spec, dwell),
             confirm_at,
-            credit_radius_m if credit_radius_m is not None and strict else None,
+            credit_radius_m if strict else None,
             frozenset(a for a, (pos, neg) in polarity.items() if pos and not neg),
         )
 
