@@ -13,8 +13,9 @@ one PNG per episode. See :mod:`bench.benchmark` for the episodes and the metrics
 A long run keeps what it finished: each episode's record is appended to the set's
 ``records.jsonl`` as it ends (a run killed outright loses only the episodes under way),
 and ``results.json`` is written at the end or on Ctrl-C / SIGTERM. ``--resume`` runs the
-same command again without the episodes already recorded in ``--out`` (``records.jsonl``
-and ``results.json``) at the same revision: a run of many hours can be done in pieces.
+same command again without the episodes already recorded in ``--out`` at the same
+revision (its ``records.jsonl``, or the ``results.json`` of a run from before journals):
+a run of many hours can be done in pieces.
 """
 
 from __future__ import annotations
@@ -274,7 +275,6 @@ class Journal:
     """Appends each finished episode's record to ``records.jsonl`` (flushed per line)."""
 
     def __init__(self, path: Path, revision: str, append: bool) -> None:
-        self.path = path
         self.revision = revision
         self.run = f"{time.time():.3f}-{os.getpid()}"
         self.started = time.monotonic()
@@ -375,7 +375,8 @@ def main_for(kind: TableKind, argv: Sequence[str]) -> int:
         if args.resume and not journal_existed:  # carried over from results.json
             for record in resumed.records.values():
                 journal.write(record, run="results.json", wall_s=resumed.wall_s)
-        to_run = [s for s in specs if _spec_key(s) not in resumed.records]
+        spec_keys = [_spec_key(s) for s in specs]
+        to_run = [s for s, k in zip(specs, spec_keys, strict=True) if k not in resumed.records]
         started = time.monotonic()
         try:
             new_records = run_all(to_run, args.jobs, pictures, _Recorder(journal, len(to_run)))
@@ -384,8 +385,8 @@ def main_for(kind: TableKind, argv: Sequence[str]) -> int:
         wall = time.monotonic() - started
         by_key = dict(resumed.records)
         by_key.update((_spec_key(r.spec), r) for r in new_records)
-        records = [by_key[k] for k in (_spec_key(s) for s in specs) if k in by_key]
-        unfinished = [s for s in specs if _spec_key(s) not in by_key]
+        records = [by_key[k] for k in spec_keys if k in by_key]
+        unfinished = [s for s, k in zip(specs, spec_keys, strict=True) if k not in by_key]
         wall_all = wall + resumed.wall_s
         cells = metrics(records)
         table = markdown_table(cells)

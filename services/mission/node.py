@@ -98,15 +98,9 @@ class MissionService:
         v = self.settings.verification
         return v.confirm_at if self.settings.verified and v.verify_credit else None
 
-    def _credit_radius(self) -> float | None:
-        """Verify before credit: the radius an atom the mission needs true is credited
-        within (None: r_visit, the paper's)."""
-        confirm = self._confirm_at()
-        return None if confirm is None else self.settings.credit_radius_m
-
     def _new_monitor(self, spec: MissionSpec) -> MissionMonitor:
         return MissionMonitor.from_spec(
-            spec, self.settings.mission, self._confirm_at(), self._credit_radius()
+            spec, self.settings.mission, self._confirm_at(), self.settings.credit_radius_m
         )
 
     def scene_objects(self, scene: SceneGraph) -> list[SceneObject]:
@@ -142,7 +136,7 @@ class MissionService:
             spec = MissionSpec.model_validate(data["spec"])
             monitor = MissionMonitor(
                 MissionModel.from_spec(
-                    spec, self.settings.mission, self._confirm_at(), self._credit_radius()
+                    spec, self.settings.mission, self._confirm_at(), self.settings.credit_radius_m
                 ),
                 MonitorState.from_dict(data["monitor"]),
             )

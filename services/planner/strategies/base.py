@@ -129,16 +129,21 @@ class FrontierMemory:
 APPROACH_FRACTION = 0.8
 
 
+def approach_distance_m(settings: Settings) -> float:
+    """How close [m] to an object's estimate a mission waypoint stands: APPROACH_FRACTION
+    r_visit, less the credit margin of verify before credit (``Settings.credit_radius_m``)."""
+    r_visit = settings.mission.r_visit_m
+    return APPROACH_FRACTION * r_visit - (r_visit - settings.credit_radius_m)
+
+
 def target_spot(
     geometry: Geometry, obj: ObjectNode, settings: Settings
 ) -> tuple[float, float] | None:
     """Where the robot stands to be within r_visit of ``obj`` (paper §IV-C, W_m): a
-    reachable spot within APPROACH_FRACTION r_visit of the object's estimated footprint
-    (of its position when it has none), the distance the monitor measures, less the
-    credit margin of verify before credit (``Settings.credit_radius_m``); None if none.
+    reachable spot within :func:`approach_distance_m` of the object's estimated footprint
+    (of its position when it has none), the distance the monitor measures; None if none.
     Every strategy places its mission waypoints with this one function."""
-    r_visit = settings.mission.r_visit_m
-    within = APPROACH_FRACTION * r_visit - (r_visit - settings.credit_radius_m)
+    within = approach_distance_m(settings)
     if obj.footprint_xy_m:
         return geometry.approach_footprint(obj.footprint_xy_m, within)
     return geometry.approach_point(obj.x_m, obj.y_m, within)

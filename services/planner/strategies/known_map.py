@@ -55,10 +55,10 @@ from common.settings import Settings
 from common.world.house import House
 from common.world.sight import Walls
 from services.planner.strategies.base import (
-    APPROACH_FRACTION,
     Geometry,
     PlanDecision,
     Waypoint,
+    approach_distance_m,
     inside,
     target_spot,
 )
@@ -205,8 +205,8 @@ class KnownMap:
         Of the atoms true at the spot on the true map, those the visit's transition
         needs (without it the automaton would not go where the tour goes); of their true
         instances in range of the spot, the visit's own object first, then by distance,
-        the first with no estimate of its category within APPROACH_FRACTION r_visit of the
-        spot (the margin every mission waypoint keeps); the visit's object when each has
+        the first with no estimate of its category within :func:`approach_distance_m` of
+        the spot (the margin every mission waypoint keeps); the visit's object when each has
         one."""
         r_visit = settings.mission.r_visit_m
         categories = {mission.category(a) for a in mission.atom_specs}
@@ -233,7 +233,7 @@ class KnownMap:
         )
         # The margin of target_spot: the follower stops short of its goal (house_19: the
         # desk's estimate 0.73 m from the spot, 0.84 m from where the robot stood).
-        within = APPROACH_FRACTION * r_visit
+        within = approach_distance_m(settings)
         for true_obj in candidates:
             if not any(
                 e.category == true_obj.category and reach_m(e, visit.spot) <= within

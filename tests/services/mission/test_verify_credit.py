@@ -156,3 +156,30 @@ def test_the_service_and_the_planner_share_the_credit_radius() -> None:
     tolerance = verified.world.base.goal_tolerance_m
     assert spots["verified"] + tolerance <= verified.credit_radius_m
     assert spots["paper"] + tolerance <= paper.mission.r_visit_m
+
+
+def test_mission_waypoints_stand_the_credit_margin_closer() -> None:
+    """``target_spot`` asks the geometry for a spot within the approach distance, which
+    under verify before credit is the credit margin shorter than the paper's (the corner
+    room above has a spot close enough for both; this checks the bound itself)."""
+    from typing import Any, cast
+
+    from services.planner.strategies.base import APPROACH_FRACTION, approach_distance_m
+
+    class Recording:
+        def __init__(self) -> None:
+            self.within: list[float] = []
+
+        def approach_footprint(self, footprint: object, within_m: float) -> tuple[float, float]:
+            self.within.append(within_m)
+            return (0.0, 0.0)
+
+    paper, verified = Settings(strategy="coexplore"), Settings(strategy="coexplore_verified")
+    for settings in (paper, verified):
+        geometry = Recording()
+        assert target_spot(cast(Any, geometry), bed(), settings) == (0.0, 0.0)
+        assert geometry.within == [approach_distance_m(settings)]
+    r_visit = paper.mission.r_visit_m
+    assert approach_distance_m(paper) == APPROACH_FRACTION * r_visit
+    margin = verified.verification.credit_margin_m
+    assert approach_distance_m(verified) == pytest.approx(APPROACH_FRACTION * r_visit - margin)
