@@ -14,6 +14,7 @@ waypoint).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,10 +89,15 @@ def extract_frontiers(
     info: GridInfo,
     params: GridParams,
     reachable: BoolArray | None = None,
+    squeeze: Callable[[], BoolArray] | None = None,
 ) -> list[FrontierCluster]:
     """Frontier pieces of a wire grid. ``reachable`` (same shape) marks the cells a
     waypoint may be snapped to (navigable cells of the robot's component); ``None``
-    allows any free cell."""
+    allows any free cell. ``squeeze()``, asked for at the first piece none of whose
+    cells is reachable, marks the cells reached through a squeeze
+    (``GridParams.squeeze_m``) besides: such a piece's waypoint is its cell nearest the
+    centroid among those, else the nearest reachable cell within ``frontier_snap_m``,
+    else the nearest cell of ``squeeze()`` as near; a piece with none is dropped."""
     res = info.resolution_m
     mask = frontier_mask(cells)
     target = (cells == FREE) if reachable is None else reachable
@@ -134,31 +140,37 @@ def extract_frontiers(
     count = np.bincount(piece, minlength=next_id).astype(np.float64)
     cy = np.bincount(piece, weights=rr, minlength=next_id) / count
     cx = np.bincount(piece, weights=cc, minlength=next_id) / count
-    d2 = (rr - cy[piece]) ** 2 + (cc - cx[piece]) ** 2
+    d2_all = (rr - cy[piece]) ** 2 + (cc - cx[piece]) ** 2
+    d2 = d2_all.copy()
     d2[~target[rr, cc]] = np.inf
     best_order = np.lexsort((d2, piece))
     first = best_order[np.flatnonzero(np.r_[True, piece[best_order][1:] != piece[best_order][:-1]])]
     bounds = np.r_[np.flatnonzero(np.r_[True, piece[1:] != piece[:-1]]), piece.size]
 
     snap = math.ceil(params.frontier_snap_m / res)
-    rows, cols = cells.shape
     out: list[FrontierCluster] = []
+    squeezed: BoolArray | None = None
     for p in range(next_id):
         i = int(first[p])
+        lo, hi = int(bounds[p]), int(bounds[p + 1])
         if np.isfinite(d2[i]):
             wr, wc = int(rr[i]), int(cc[i])
         else:
-            r0, r1 = max(0, int(cy[p]) - snap), min(rows, int(cy[p]) + snap + 1)
-            c0, c1 = max(0, int(cx[p]) - snap), min(cols, int(cx[p]) + snap + 1)
-            tr, tc = np.nonzero(target[r0:r1, c0:c1])
-            if tr.size == 0:
+            found = None
+            if squeeze is not None:
+                if squeezed is None:
+                    squeezed = squeeze()
+                own = squeezed[rr[lo:hi], cc[lo:hi]]
+                if own.any():  # its cell nearest the centroid, beyond a squeeze
+                    k = int(np.argmin(np.where(own, d2_all[lo:hi], np.inf)))
+                    found = (int(rr[lo + k]), int(cc[lo + k]))
+            if found is None:
+                found = _snap(target, float(cy[p]), float(cx[p]), snap)
+            if found is None and squeezed is not None:
+                found = _snap(squeezed, float(cy[p]), float(cx[p]), snap)
+            if found is None:
                 continue
-            dd = (tr + r0 - cy[p]) ** 2 + (tc + c0 - cx[p]) ** 2
-            j = int(np.argmin(dd))
-            if dd[j] > snap * snap:
-                continue
-            wr, wc = int(tr[j] + r0), int(tc[j] + c0)
-        lo, hi = int(bounds[p]), int(bounds[p + 1])
+            wr, wc = found
         out.append(
             FrontierCluster(
                 frontier_id=len(out),
@@ -174,3 +186,19 @@ def extract_frontiers(
             )
         )
     return out
+
+
+def _snap(target: BoolArray, cy: float, cx: float, snap: int) -> tuple[int, int] | None:
+    """The ``target`` cell (row, col) nearest the centroid (``cy``, ``cx``) [cells] within
+    ``snap`` cells, or None."""
+    rows, cols = target.shape
+    r0, r1 = max(0, int(cy) - snap), min(rows, int(cy) + snap + 1)
+    c0, c1 = max(0, int(cx) - snap), min(cols, int(cx) + snap + 1)
+    tr, tc = np.nonzero(target[r0:r1, c0:c1])
+    if tr.size == 0:
+        return None
+    dd = (tr + r0 - cy) ** 2 + (tc + c0 - cx) ** 2
+    j = int(np.argmin(dd))
+    if dd[j] > snap * snap:
+        return None
+    return int(tr[j] + r0), int(tc[j] + c0)

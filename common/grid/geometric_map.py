@@ -117,11 +117,28 @@ class GeometricMap:
             return np.zeros_like(self.nav)
         return np.asarray(self.labels == lab, dtype=bool)
 
-    def frontiers(self, robot_xy_m: tuple[float, float] | None = None) -> list[FrontierCluster]:
+    def frontiers(
+        self,
+        robot_xy_m: tuple[float, float] | None = None,
+        squeezed: GeometricMap | None = None,
+    ) -> list[FrontierCluster]:
         """Frontier pieces; with the robot position, waypoints are snapped to cells the
-        robot can reach (pieces with none are dropped)."""
-        reach = None if robot_xy_m is None else self.reachable(robot_xy_m)
-        return extract_frontiers(self.cells, self.info, self.params, reach)
+        robot can reach, else to navigable cells it reaches through a squeeze on
+        ``squeezed`` (the same grid inflated by ``GridParams.squeezed``: a squeeze is a
+        way through, never a place to go, such as a slot between a cupboard and a wall);
+        pieces with none are dropped."""
+        if robot_xy_m is None:
+            return extract_frontiers(self.cells, self.info, self.params)
+        reach = self.reachable(robot_xy_m)
+        robot = robot_xy_m
+
+        def squeeze() -> BoolArray:
+            assert squeezed is not None
+            return squeezed.reachable(robot) & self.nav & ~reach
+
+        return extract_frontiers(
+            self.cells, self.info, self.params, reach, None if squeezed is None else squeeze
+        )
 
     def nodes(self, xy_m: npt.ArrayLike, snap_m: float = SNAP_M) -> npt.NDArray[np.intp]:
         return self.coarse.nodes_for(xy_m, snap_m)
@@ -230,9 +247,11 @@ def plan_route_on(
     start_xy: tuple[float, float],
     goal_xy: tuple[float, float],
     forbidden_circles: Sequence[Circle] = (),
+    preferred: BoolArray | None = None,
 ) -> Route | Unreachable:
     """The route from ``start_xy`` to ``goal_xy`` avoiding unknown, inflated-occupied and
-    forbidden space (:mod:`common.grid.paths`), or why there is none."""
+    forbidden space (:mod:`common.grid.paths`), or why there is none; off the
+    ``preferred`` cells only where it must (a squeeze, ``GridParams.squeeze_m``)."""
     if forbidden_circles:
         allowed, coarse = gmap.avoiding(forbidden_circles)
     else:
@@ -251,6 +270,7 @@ def plan_route_on(
         escape_m=escape,
         goal_snap_m=SNAP_M,
         wire_cells=gmap.cells,
+        preferred=preferred,
     )
 
 

@@ -38,6 +38,16 @@ class GridParams(BaseModel):
     max_cells: int = Field(default=16_000_000, ge=1)
     #: Robot radius [m] for obstacle inflation (navigable space, paper §IV-A).
     robot_radius_m: float = 0.18
+    #: How much less than ``robot_radius_m`` [m] the inflation is where nothing else reaches
+    #: a place (a squeeze: a gap between two pieces of furniture). A mapped obstacle is up
+    #: to a cell thicker towards the lidar than the true one: a surface on a cell boundary
+    #: ends about half the beams in the cell before it, and one hit marks a cell. So a
+    #: 0.40 m gap the houses' 0.2 m agent walks can be mapped 0.30 m wide (6 free cells),
+    #: closed at the robot's radius and open at 0.14 m, where the route keeps to the
+    #: gap's middle two cells, 0.20 m from the true edges. Routes take a squeeze only
+    #: where no other way reaches the goal, and keep the full inflation everywhere else
+    #: (:func:`common.grid.paths.plan_route`'s ``preferred`` cells).
+    squeeze_m: float = Field(default=0.04, ge=0.0)
     #: Frontier clusters with fewer free cells are dropped (noise).
     frontier_min_cells: int = 8
     #: Frontier clusters longer than this [m] are split into pieces of about this length.
@@ -68,3 +78,8 @@ class GridParams(BaseModel):
     #: Mark a scan's beam samples in a loop compiled with numba on first use (the same
     #: float32 arithmetic, the same cells) instead of in numpy arrays: the benchmark path.
     compiled_scans: bool = False
+
+    def squeezed(self) -> GridParams:
+        """These parameters with the inflation of a squeeze (``robot_radius_m -
+        squeeze_m``): where the robot can go at all."""
+        return self.model_copy(update={"robot_radius_m": self.robot_radius_m - self.squeeze_m})

@@ -34,6 +34,11 @@ from common.msgs import GridInfo
 BoolArray = npt.NDArray[np.bool_]
 FloatArray = npt.NDArray[np.float64]
 
+#: A step of a route onto a cell outside its preferred cells (the inflation of a squeeze
+#: instead of the full one) costs this many times its length: a route takes the squeeze
+#: where it must, and no more than a few cells of it (``plan_route``).
+SQUEEZE_COST = 20.0
+
 
 @dataclass(frozen=True)
 class Route:
@@ -183,10 +188,15 @@ def simplify(mask: BoolArray, info: GridInfo, pts: FloatArray) -> FloatArray:
 
 
 def _fine_path(
-    allowed: BoolArray, info: GridInfo, start: tuple[int, int], goal: tuple[int, int]
+    allowed: BoolArray,
+    info: GridInfo,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    preferred: BoolArray | None = None,
 ) -> list[tuple[int, int]] | None:
     """Exact 8-connected shortest path between two cells of ``allowed`` (cropped to the
-    bounding box of the mask to keep the graph small)."""
+    bounding box of the mask to keep the graph small); a step onto a cell outside
+    ``preferred`` costs ``SQUEEZE_COST`` times its length."""
     rr, cc = np.nonzero(allowed)
     if rr.size == 0:
         return None
@@ -205,7 +215,13 @@ def _fine_path(
     g = int(graph.node_of[goal[0] - r0, goal[1] - c0])
     if s < 0 or g < 0:
         return None
-    dist, pred = dijkstra(graph.csr, directed=True, indices=s, return_predecessors=True)
+    csr = graph.csr
+    if preferred is not None:
+        outside = ~preferred[r0:r1, c0:c1][graph.rc[:, 0], graph.rc[:, 1]]
+        if outside.any():
+            csr = csr.copy()
+            csr.data = np.where(outside[csr.indices], SQUEEZE_COST * csr.data, csr.data)
+    dist, pred = dijkstra(csr, directed=True, indices=s, return_predecessors=True)
     if not np.isfinite(dist[g]):
         return None
     chain = [g]
@@ -224,12 +240,15 @@ def plan_route(
     escape_m: float,
     goal_snap_m: float,
     wire_cells: npt.NDArray[np.int8] | None = None,
+    preferred: BoolArray | None = None,
 ) -> Route | Unreachable:
     """A route on ``allowed`` (navigable minus forbidden), with ``coarse`` its coarse
     graph. The start may lie up to ``escape_m`` outside ``allowed``; the goal is snapped
     to the nearest allowed cell of the start's component within ``goal_snap_m`` (with
     the wire grid ``wire_cells``: one from which the goal is not behind an obstacle, see
-    :func:`nearest_cell`)."""
+    :func:`nearest_cell`). With ``preferred`` cells (the full inflation, when ``allowed``
+    is that of a squeeze, ``GridParams.squeeze_m``) the route leaves them only where it
+    must: each step outside them costs ``SQUEEZE_COST`` times its length."""
     start_cell = nearest_cell(allowed, info, start_xy, escape_m)
     if start_cell is None:
         return Unreachable(f"no navigable cell within {escape_m:.2f} m of the start")
@@ -266,13 +285,13 @@ def plan_route(
         for widen in (2, 6):
             grown = ndimage.binary_dilation(corridor_c, iterations=widen)
             fine = grown.repeat(fac, axis=0).repeat(fac, axis=1)[: info.rows, : info.cols]
-            cells = _fine_path(fine & component, info, start_cell, goal_cell)
+            cells = _fine_path(fine & component, info, start_cell, goal_cell, preferred)
             if cells is not None:
                 break
         if cells is None:
-            cells = _fine_path(component, info, start_cell, goal_cell)
+            cells = _fine_path(component, info, start_cell, goal_cell, preferred)
     else:
-        cells = _fine_path(label == own, info, start_cell, goal_cell)
+        cells = _fine_path(label == own, info, start_cell, goal_cell, preferred)
     if cells is None:
         return Unreachable("the goal is not connected to the start through known free space")
 
@@ -282,7 +301,12 @@ def plan_route(
     goal_in_cell = _cell(info, goal_xy) == goal_cell
     if goal_in_cell:
         pts[-1] = goal_xy
-    pts = simplify(allowed, info, pts)
+    if preferred is None:
+        pts = simplify(allowed, info, pts)
+    else:  # shortcuts across preferred cells, and through the squeeze the path takes
+        straight = allowed & preferred
+        straight[tuple(np.array(cells).T)] = True
+        pts = simplify(straight, info, pts)
     if _cell(info, start_xy) == start_cell:
         pts[0] = start_xy
     else:

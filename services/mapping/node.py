@@ -233,8 +233,10 @@ class MappingService:
             self._frontiers_s = ctx.stamp_s
             self._frontiers_version = self.grid.version
             info = self.grid.info
-            gmap = GeometricMap(self.grid.cells, info, self.params, self.trail.mask(info))
-            clusters = gmap.frontiers(self._robot_xy) if info.rows else []
+            trail = self.trail.mask(info)
+            gmap = GeometricMap(self.grid.cells, info, self.params, trail)
+            squeezed = GeometricMap(self.grid.cells, info, self.params.squeezed(), trail)
+            clusters = gmap.frontiers(self._robot_xy, squeezed) if info.rows else []
             self._frontier_msgs = tuple(c.to_msg() for c in clusters)
         key = keys.frontiers(self.robot)
         area = self.grid.known_area()

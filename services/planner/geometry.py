@@ -16,7 +16,6 @@ from common.grid.geometric_map import (
     distance_step,
     distances_from,
     pairwise_distances,
-    plan_path,
     plan_route_on,
 )
 from common.grid.params import GridParams
@@ -67,6 +66,17 @@ class GeometryCache:
         return found
 
 
+#: The order in which spots are looked for (:meth:`PlanningGeometry._candidates`).
+_TIERS = (0, 1, 2, 3)
+
+
+def _through_squeeze(
+    direct: npt.NDArray[np.float64], squeezed: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """Distances [m] without a squeeze where finite, else through one."""
+    return np.where(np.isfinite(direct), direct, squeezed)
+
+
 def _same_mask(a: npt.NDArray[np.bool_] | None, b: npt.NDArray[np.bool_] | None) -> bool:
     if a is None or b is None:
         return a is b
@@ -109,25 +119,52 @@ class PlanningGeometry:
             else cache.geometric_map(cells, info, tight, traversed)
         )
         self._comfortable_params = comfortable
+        self._squeezed_params = settings.grid.squeezed()
         self.info = info
         self.robot_xy_m = robot_xy_m
 
     def robot_distances(self, targets_xy_m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        return distances_from(self.gmap, self.robot_xy_m, targets_xy_m)
+        """d(p_k, w) [m] for each target; through a squeeze (``GridParams.squeeze_m``)
+        where nothing else reaches it."""
+        d = distances_from(self.gmap, self.robot_xy_m, targets_xy_m)
+        if np.isfinite(d).all():
+            return d
+        return _through_squeeze(d, distances_from(self.squeezed, self.robot_xy_m, targets_xy_m))
 
     def distance_step(
         self, points_xy_m: npt.NDArray[np.float64]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """(d(p_k, w_j), d(w_i, w_j)) [m], through a squeeze where nothing else reaches."""
         step = distance_step(self.gmap, self.robot_xy_m, points_xy_m)
-        return step.robot_row, step.pairwise
+        row, pairwise = step.robot_row, step.pairwise
+        if np.isfinite(row).all() and np.isfinite(pairwise).all():
+            return row, pairwise
+        squeezed = distance_step(self.squeezed, self.robot_xy_m, points_xy_m)
+        return (
+            _through_squeeze(row, squeezed.robot_row),
+            _through_squeeze(pairwise, squeezed.pairwise),
+        )
 
     def distance_step_avoiding(
         self, points_xy_m: npt.NDArray[np.float64], forbidden: Sequence[Circle]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """(d(p_k, w_j), d(w_i, w_j)) [m] on the free space outside the ``forbidden``
         discs, the lengths of the paths :meth:`path_to` takes with the same discs; both
-        exact on the coarse graph (one Dijkstra per point: for the few spots of a tour)."""
-        gmap = _AvoidingMap(self.gmap, forbidden, self.robot_xy_m) if forbidden else self.gmap
+        exact on the coarse graph (one Dijkstra per point: for the few spots of a tour);
+        through a squeeze where nothing else reaches."""
+        row, pairwise = self._exact_steps(self.gmap, points_xy_m, forbidden)
+        if np.isfinite(row).all() and np.isfinite(pairwise).all():
+            return row, pairwise
+        s_row, s_pairwise = self._exact_steps(self.squeezed, points_xy_m, forbidden)
+        return _through_squeeze(row, s_row), _through_squeeze(pairwise, s_pairwise)
+
+    def _exact_steps(
+        self,
+        base: GeometricMap,
+        points_xy_m: npt.NDArray[np.float64],
+        forbidden: Sequence[Circle],
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        gmap = _AvoidingMap(base, forbidden, self.robot_xy_m) if forbidden else base
         return (
             distances_from(gmap, self.robot_xy_m, points_xy_m),
             pairwise_distances(gmap, points_xy_m, exact=True),
@@ -145,8 +182,8 @@ class PlanningGeometry:
         c0, c1 = max(0, col - reach), min(info.cols, col + reach + 1)
         if r1 <= r0 or c1 <= c0:
             return None
-        for roomy in (True, False):
-            rr, cc = self._candidates(r0, r1, c0, c1, roomy)
+        for tier in _TIERS:
+            rr, cc = self._candidates(r0, r1, c0, c1, tier)
             if rr.size == 0:
                 continue
             xs = info.origin_x_m + (cc + c0 + 0.5) * res
@@ -177,8 +214,8 @@ class PlanningGeometry:
         r1 = min(info.rows, math.ceil((pts[:, 1].max() + within_m - info.origin_y_m) / res) + 1)
         if r1 <= r0 or c1 <= c0:
             return None
-        for roomy in (True, False):
-            rr, cc = self._candidates(r0, r1, c0, c1, roomy)
+        for tier in _TIERS:
+            rr, cc = self._candidates(r0, r1, c0, c1, tier)
             if rr.size == 0:
                 continue
             spot = self._nearest_in_range(rr + r0, cc + c0, footprint, within_m)
@@ -211,21 +248,49 @@ class PlanningGeometry:
         return (float(xy[best, 0]), float(xy[best, 1]))
 
     def _candidates(
-        self, r0: int, r1: int, c0: int, c1: int, roomy: bool
+        self, r0: int, r1: int, c0: int, c1: int, tier: int
     ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
-        """Reachable cells of the window (rows, cols relative to it); with ``roomy`` only
-        those with the comfortable clearance, where the base can stand without grazing
-        what the map drew a few centimetres off (spots are looked for there first)."""
-        window = self.reachable[r0:r1, c0:c1]
-        if roomy:
+        """Reachable cells of the window (rows, cols relative to it), by ``tier`` (spots
+        are looked for in this order): 0, those with the comfortable clearance, where the
+        base can stand without grazing what the map drew a few centimetres off; 1, any;
+        then navigable cells reached only through a squeeze (``GridParams.squeeze_m``):
+        2 with the comfortable clearance, 3 any. A squeeze is a way through, never a
+        place to stand (a slot between a cupboard and a wall)."""
+        if tier <= 1:
+            window = self.reachable[r0:r1, c0:c1]
+        else:
+            window = self.reachable_squeezed[r0:r1, c0:c1] & self.gmap.nav[r0:r1, c0:c1]
+        if tier in (0, 2):
             window = window & self.comfortable.nav[r0:r1, c0:c1]
         rr, cc = np.nonzero(window)
         return rr, cc
+
+    def _navigable_at(self, xy_m: tuple[float, float]) -> bool:
+        """Whether the cell at (x, y) is navigable at the robot's inflation."""
+        info = self.info
+        col = math.floor((xy_m[0] - info.origin_x_m) / info.resolution_m)
+        row = math.floor((xy_m[1] - info.origin_y_m) / info.resolution_m)
+        return 0 <= row < info.rows and 0 <= col < info.cols and bool(self.gmap.nav[row, col])
 
     @cached_property
     def reachable(self) -> npt.NDArray[np.bool_]:
         """Navigable cells of the robot's component (computed once per stage)."""
         return self.gmap.reachable(self.robot_xy_m)
+
+    @cached_property
+    def reachable_squeezed(self) -> npt.NDArray[np.bool_]:
+        """The robot's component under the inflation of a squeeze (asked for only when
+        nothing is found without one)."""
+        return self.squeezed.reachable(self.robot_xy_m)
+
+    @cached_property
+    def squeezed(self) -> GeometricMap:
+        """The map inflated by ``robot_radius_m - squeeze_m`` (``GridParams.squeezed``)."""
+        if self._cache is not None:
+            return self._cache.geometric_map(
+                self.gmap.cells, self.info, self._squeezed_params, self.traversed
+            )
+        return GeometricMap(self.gmap.cells, self.info, self._squeezed_params, self.traversed)
 
     @cached_property
     def comfortable(self) -> GeometricMap:
@@ -243,10 +308,27 @@ class PlanningGeometry:
         or None when unreachable: with the comfortable clearance when it reaches the goal
         itself (within one cell), else through the narrow passages the robot still fits."""
         goal = (x_m, y_m)
+        near = self.info.resolution_m
         route = plan_route_on(self.comfortable, self.robot_xy_m, goal, forbidden)
-        if isinstance(route, Route) and math.dist(route.goal_xy_m, goal) <= self.info.resolution_m:
+        if isinstance(route, Route) and math.dist(route.goal_xy_m, goal) <= near:
             return route.path_xy_m
-        return plan_path(self.gmap, self.robot_xy_m, goal, forbidden)
+        route = plan_route_on(self.gmap, self.robot_xy_m, goal, forbidden)
+        if isinstance(route, Route) and math.dist(route.goal_xy_m, goal) <= near:
+            return route.path_xy_m
+        # Through a squeeze, keeping the robot's full inflation everywhere else.
+        squeezed = plan_route_on(
+            self.squeezed, self.robot_xy_m, goal, forbidden, preferred=self.gmap.nav
+        )
+        if (
+            isinstance(squeezed, Route)
+            and self._navigable_at(squeezed.goal_xy_m)  # a way through, not a place to go
+            and (
+                not isinstance(route, Route)
+                or math.dist(squeezed.goal_xy_m, goal) < math.dist(route.goal_xy_m, goal) - near
+            )
+        ):
+            return squeezed.path_xy_m
+        return route.path_xy_m if isinstance(route, Route) else None
 
 
 class _AvoidingMap(GeometricMap):

@@ -50,7 +50,7 @@ from common.world.load import episode_house
 from services.planner.geometry import GeometryCache, PlanningGeometry
 from services.planner.strategies.base import Circle, Strategy, Waypoint
 from services.planner.strategies.coexplore import CoExplore
-from services.planner.strategies.frontier_then_target import FrontierThenTarget
+from services.planner.strategies.frontier_then_target import FrontierThenTarget, narrowed
 from services.planner.strategies.fuel import FuelP
 from services.planner.strategies.greedy_st import GreedySt
 from services.planner.strategies.known_map import KnownMap, Oracle
@@ -305,6 +305,18 @@ class PlannerService:
                 chosen = (waypoint, path)
                 break
             ctx.counters["unreachable_waypoints"] += 1
+        if chosen is None and decision.forbidden:
+            # Every way to every waypoint closed by the forbidden objects' full margin:
+            # pass them at the narrow one (still outside r_visit of their estimates).
+            narrow = (*narrowed(decision.forbidden), *sup.blocked_discs(now))
+            for waypoint in decision.waypoints:
+                if sup.is_banned(waypoint.x_m, waypoint.y_m, now):
+                    continue
+                path = geometry.path_to(waypoint.x_m, waypoint.y_m, narrow)
+                if path is not None:
+                    chosen = (waypoint, path)
+                    ctx.counters["narrow_margin_paths"] += 1
+                    break
         goal_xy = (chosen[0].x_m, chosen[0].y_m) if chosen else None
         sup.note_goal(goal_xy, now)
         dwell = chosen[0].dwell_s if chosen else 0.0

@@ -11,6 +11,8 @@ exploration, LTL execution as soon as a target is known), not the paper's planne
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from common.ltlf.analysis import blocking_states, forbidden_atoms, outgoing_atoms, successor
@@ -30,6 +32,18 @@ from services.planner.world_model import PlanningInputs
 
 #: Extra clearance [m] kept from forbidden objects beyond r_visit.
 FORBIDDEN_MARGIN_M = 0.25
+#: ... and the least [m], where the full one closes every way to every waypoint (a
+#: forbidden dresser beside the only door of a bedroom): the follower's deviation from
+#: the path is a few centimetres on a straight line (``services/planner/node.py``).
+NARROW_FORBIDDEN_MARGIN_M = 0.1
+
+
+def narrowed(forbidden: Sequence[Circle]) -> tuple[Circle, ...]:
+    """The forbidden discs with the narrow margin instead of the full one [m]."""
+    shrink = FORBIDDEN_MARGIN_M - NARROW_FORBIDDEN_MARGIN_M
+    return tuple((x, y, max(0.0, r - shrink)) for x, y, r in forbidden)
+
+
 #: Slack [s] the base gets beyond the monitor's dwell (see :func:`planned_dwell_s`).
 DWELL_SLACK_S = 1.0
 #: A frontier waypoint closer than this [m] is where the robot already stands: going

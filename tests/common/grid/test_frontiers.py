@@ -114,3 +114,64 @@ def test_waypoints_are_snapped_to_cells_the_robot_can_reach() -> None:
             P.frontier_snap_m + P.frontier_split_m
         )
     assert [f.frontier_id for f in clusters] == list(range(len(clusters)))
+
+
+def room_behind_a_gap(gap_cells: int) -> tuple[np.ndarray, GridInfo]:
+    """A mapped room (left) and, behind a wall with a gap ``gap_cells`` cells wide, a room
+    whose far half is unknown: its frontier is reached only through the gap."""
+    cells = np.zeros((40, 100), np.int8)
+    cells[0, :] = cells[-1, :] = cells[:, 0] = 100
+    cells[:, 40:42] = 100
+    top = 20 - gap_cells // 2
+    cells[top : top + gap_cells, 40:42] = FREE
+    cells[:, 70:] = UNKNOWN
+    return cells, GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=40, cols=100)
+
+
+def test_a_frontier_behind_a_squeeze_keeps_its_waypoint_there() -> None:
+    # A 0.40 m gap drawn a cell thicker each side: 6 free cells, 0.30 m.
+    cells, info = room_behind_a_gap(6)
+    gmap = GeometricMap(cells, info, P)
+    squeezed = GeometricMap(cells, info, P.squeezed())
+    robot = (1.0, 1.0)
+    assert gmap.frontiers(robot) == []  # closed at the robot's radius
+    (frontier,) = gmap.frontiers(robot, squeezed)
+    assert frontier.waypoint_xy_m[0] > 2.1  # beyond the wall, in the far room
+    col = int(frontier.waypoint_xy_m[0] / 0.05)
+    row = int(frontier.waypoint_xy_m[1] / 0.05)
+    assert squeezed.reachable(robot)[row, col]
+    # Closed to a squeeze too when narrower than the robot however it was drawn.
+    cells, info = room_behind_a_gap(4)
+    assert (
+        GeometricMap(cells, info, P).frontiers(robot, GeometricMap(cells, info, P.squeezed())) == []
+    )
+
+
+def test_the_squeeze_is_not_looked_at_when_every_frontier_is_reachable() -> None:
+    cells, info = room_behind_a_gap(12)
+    asked: list[int] = []
+
+    def squeeze() -> np.ndarray:
+        asked.append(1)
+        return np.zeros(cells.shape, bool)
+
+    gmap = GeometricMap(cells, info, P)
+    reach = gmap.reachable((1.0, 1.0))
+    plain = [f.to_msg() for f in extract_frontiers(cells, info, P, reach)]
+    assert [f.to_msg() for f in extract_frontiers(cells, info, P, reach, squeeze)] == plain
+    assert plain and not asked
+
+
+def test_a_frontier_at_the_end_of_a_slot_is_no_waypoint() -> None:
+    # A slot 0.30 m wide on the map (a cupboard beside a wall) running from the room into
+    # unknown space: the robot would pass it only squeezed, and has nowhere to stand in it.
+    cells = np.zeros((40, 100), np.int8)
+    cells[0, :] = cells[-1, :] = cells[:, 0] = 100
+    cells[:, 40:] = 100
+    cells[17:23, 40:] = FREE
+    cells[17:23, 70:] = UNKNOWN
+    info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=40, cols=100)
+    gmap = GeometricMap(cells, info, P)
+    squeezed = GeometricMap(cells, info, P.squeezed())
+    assert squeezed.reachable((1.0, 1.0))[20, 65]  # the squeeze would go down it
+    assert gmap.frontiers((1.0, 1.0), squeezed) == []

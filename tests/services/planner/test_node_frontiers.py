@@ -87,13 +87,14 @@ def test_a_restarted_planner_resumes_its_memory(tmp_path: object) -> None:
 
 
 def door_closed_behind(robot: str) -> tuple[Header, GridSnapshot, FrontierList]:
-    """Two rooms; the 0.30 m door between them is closed by the planner's inflation (the
-    map drew its frame a cell wider after the robot passed); a frontier in the left room."""
+    """Two rooms; the 0.20 m door between them is closed by the planner's inflation, that of
+    a squeeze too (the map drew its frame wider after the robot passed); a frontier in the
+    left room."""
     header = Header(robot_id=robot, stamp_s=0.0, seq=0)
     cells = np.zeros((40, 80), np.int8)
     cells[:1, :] = cells[-1:, :] = cells[:, :1] = cells[:, -1:] = 100
     cells[:, 39:41] = 100
-    cells[17:23, 39:41] = 0
+    cells[18:22, 39:41] = 0
     info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=40, cols=80)
     grid = GridSnapshot(header=header, info=info, cells=NDArray.from_array(cells))
     frontier = Frontier(
