@@ -8,7 +8,9 @@ cut along their principal axis into pieces of about that length, with equal numb
 cells. Each piece gets a waypoint: its cell nearest the centroid that the robot can
 reach (navigable and in the robot's component), else the nearest such cell within
 ``frontier_snap_m`` of the centroid; a piece with none is dropped (it cannot be a
-waypoint).
+waypoint). Where the robot's component ends at a gap the map drew narrower than it is,
+the cells it reaches through a squeeze (``GridParams.squeeze_m``) count as well, for the
+pieces that have no reachable cell of their own.
 """
 
 from __future__ import annotations

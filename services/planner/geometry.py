@@ -306,7 +306,10 @@ class PlanningGeometry:
     ) -> npt.NDArray[np.float64] | None:
         """The route (N, 2) [m] from the robot to (x, y) outside the ``forbidden`` discs,
         or None when unreachable: with the comfortable clearance when it reaches the goal
-        itself (within one cell), else through the narrow passages the robot still fits."""
+        itself (within one cell), else through the narrow passages the robot still fits,
+        else through a squeeze (``GridParams.squeeze_m``) to a cell with the robot's
+        inflation nearer the goal, else the robot's inflation's route to the nearest cell
+        it reaches."""
         goal = (x_m, y_m)
         near = self.info.resolution_m
         route = plan_route_on(self.comfortable, self.robot_xy_m, goal, forbidden)
