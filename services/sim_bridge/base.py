@@ -15,8 +15,9 @@ refused (the grid convention of navigable space, so a path through navigable cel
 free): the base stops and reports a collision (once per contact), waits
 ``blocked_retry_s`` and tries again (a different goal is taken at once). Like a local
 planner that drops the velocities that would collide (the dynamic window of Fox, Burgard &
-Thrun, IEEE RAM 1997), the retry first looks for a heading within 60° of the way on whose
-first few centimetres the bumper allows, turns to it and drives ``_ESCAPE_M`` along it,
+Thrun, IEEE RAM 1997), the retry first looks for a heading within 60° of the way on (else
+within 120°) whose first few centimetres the bumper allows, turns to it and drives
+``_ESCAPE_M`` along it,
 then follows the path again: a robot touching a corner with the path leading past it
 slides off instead of pushing into it for ever (at most ``_ESCAPES`` times per goal). The
 robot therefore never passes through a wall. Paths planned with a margin of a few centimetres
@@ -48,12 +49,19 @@ _ALIGNED_RAD = 0.05
 #: the way on (smallest first, left before right).
 _ESCAPE_STEP_RAD = math.radians(15.0)
 _ESCAPE_MAX_RAD = math.radians(60.0)
+#: ... and up to this far off [rad] when none within _ESCAPE_MAX_RAD is open: the bumper
+#: takes a point's clearance from its cell, so a robot stopped within millimetres of a
+#: cell corner in a passage barely wider than itself (dev house_10, 0.41 m corner to
+#: corner) has every heading towards the way on start in a cell nearer an obstacle, and
+#: one sideways (into the cell beside, farther from it) as the only way out.
+_ESCAPE_WIDE_RAD = math.radians(120.0)
 #: An escape drives this far [m] at _ESCAPE_SPEED_MPS; a heading is open when the bumper
-#: allows every point _ESCAPE_PROBE_M [m] along it (from the millimetres of the first
-#: sub-step at low speed).
+#: allows every point _ESCAPE_PROBE_M [m] along it, and along the headings the turn may
+#: end at (within _ALIGNED_RAD): from the fractions of a millimetre of the first
+#: sub-steps, accelerating from rest, to 4 cm.
 _ESCAPE_M = 0.08
 _ESCAPE_SPEED_MPS = 0.2
-_ESCAPE_PROBE_M = (0.005, 0.01, 0.02, 0.03, 0.04)
+_ESCAPE_PROBE_M = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.03, 0.04)
 #: Escapes per goal (a goal into a wall must not crawl along it for ever).
 _ESCAPES = 3
 #: How many segments ahead of the current one the projection may jump.
@@ -269,7 +277,8 @@ class DiffDriveBase:
     def _escape_heading(self, follow: _Follow) -> float | None:
         """After a contact: None when the way on (the carrot's bearing) is open or the
         goal has used its escapes; else the nearest heading to it, within
-        _ESCAPE_MAX_RAD, whose first centimetres the bumper allows (None if none)."""
+        _ESCAPE_MAX_RAD, else within _ESCAPE_WIDE_RAD, whose first centimetres the bumper
+        allows (None if none)."""
         if follow.escapes >= _ESCAPES or follow.path.shape[0] == 0:
             return None
         path = follow.path
@@ -280,14 +289,16 @@ class DiffDriveBase:
         bearing = math.atan2(ty - self.y_m, tx - self.x_m)
 
         def open_along(heading: float) -> bool:
+            # Open at the heading the turn may end at too (within _ALIGNED_RAD of it).
             return all(
-                self._allowed(self.x_m + d * math.cos(heading), self.y_m + d * math.sin(heading))
+                self._allowed(self.x_m + d * math.cos(h), self.y_m + d * math.sin(h))
+                for h in (heading, heading - _ALIGNED_RAD, heading + _ALIGNED_RAD)
                 for d in _ESCAPE_PROBE_M
             )
 
         if open_along(bearing):
             return None
-        steps = round(_ESCAPE_MAX_RAD / _ESCAPE_STEP_RAD)
+        steps = round(_ESCAPE_WIDE_RAD / _ESCAPE_STEP_RAD)  # the narrow ones first
         for k in range(1, steps + 1):
             for sign in (1.0, -1.0):
                 heading = wrap_angle(bearing + sign * k * _ESCAPE_STEP_RAD)

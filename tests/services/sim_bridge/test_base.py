@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ from hypothesis import strategies as st
 
 from common.world.fixtures import one_room_house, two_room_house
 from common.world.house import House
+from common.world.load import load_house
 from common.world.params import BaseParams
 from services.sim_bridge.base import BaseGoal, DiffDriveBase
 
@@ -298,5 +300,28 @@ def test_a_goal_straight_into_a_wall_slides_a_little_then_gives_up() -> None:
     for _ in range(300):
         base.step(0.1, goal)
     assert base.status == "blocked" and base.x_m < 5.0 - PARAMS.radius_m + 0.05
-    # At most _ESCAPES slides of 8 cm each, within 60 degrees of the way on.
+    # At most _ESCAPES slides of 8 cm each, within 120 degrees of the way on.
     assert abs(base.y_m - 1.8) <= 3 * 0.08 * math.sin(math.radians(60.0)) + 0.05
+
+
+DEV = Path(__file__).resolve().parents[4] / "shared" / "data" / "procthor" / "dev"
+
+
+@pytest.mark.skipif(not DEV.is_dir(), reason="the development houses are not beside the project")
+def test_a_robot_stopped_at_a_cell_corner_in_a_tight_passage_gets_out() -> None:
+    # Dev house_10, recorded: the robot stopped 0.1 mm east of a cell boundary and 4 mm
+    # south of another, in a 0.41 m passage between two pieces of furniture; every
+    # heading within 60 degrees of the way west starts in the cell to the west (nearer an
+    # obstacle: the bumper refuses it); north-east, into the cell beside, is the way out.
+    house = load_house(str(DEV / "house_10.json"))
+    base = DiffDriveBase(house, PARAMS, 3.8500893955906013, 0.745577800527573, 2.341748989828611)
+    path = np.array(
+        [[3.8500894, 0.7455778], [3.825, 0.775], [3.575, 0.825], [2.475, 0.825], [2.375, 0.725]]
+    )
+    goal = BaseGoal(path, goal_id=18)
+    for _ in range(200):
+        base.step(0.1, goal)
+        if base.status == "done":
+            break
+    assert base.status == "done"
+    assert math.hypot(base.x_m - 2.375, base.y_m - 0.725) <= PARAMS.goal_tolerance_m
