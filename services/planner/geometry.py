@@ -5,7 +5,7 @@ is the length of the shortest free path), a thin layer over
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cached_property
 
 import numpy as np
@@ -18,6 +18,7 @@ from common.grid.geometric_map import (
     pairwise_distances,
     plan_route_on,
 )
+from common.grid.occupancy import cell_of
 from common.grid.params import GridParams
 from common.grid.paths import Route, allowed_mask
 from common.msgs import GridInfo
@@ -70,13 +71,6 @@ class GeometryCache:
 _TIERS = (0, 1, 2, 3)
 
 
-def _through_squeeze(
-    direct: npt.NDArray[np.float64], squeezed: npt.NDArray[np.float64]
-) -> npt.NDArray[np.float64]:
-    """Distances [m] without a squeeze where finite, else through one."""
-    return np.where(np.isfinite(direct), direct, squeezed)
-
-
 def _same_mask(a: npt.NDArray[np.bool_] | None, b: npt.NDArray[np.bool_] | None) -> bool:
     if a is None or b is None:
         return a is b
@@ -126,24 +120,22 @@ class PlanningGeometry:
     def robot_distances(self, targets_xy_m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """d(p_k, w) [m] for each target; through a squeeze (``GridParams.squeeze_m``)
         where nothing else reaches it."""
-        d = distances_from(self.gmap, self.robot_xy_m, targets_xy_m)
-        if np.isfinite(d).all():
-            return d
-        return _through_squeeze(d, distances_from(self.squeezed, self.robot_xy_m, targets_xy_m))
+        (d,) = self._through_squeeze(
+            lambda gmap: (distances_from(gmap, self.robot_xy_m, targets_xy_m),)
+        )
+        return d
 
     def distance_step(
         self, points_xy_m: npt.NDArray[np.float64]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """(d(p_k, w_j), d(w_i, w_j)) [m], through a squeeze where nothing else reaches."""
-        step = distance_step(self.gmap, self.robot_xy_m, points_xy_m)
-        row, pairwise = step.robot_row, step.pairwise
-        if np.isfinite(row).all() and np.isfinite(pairwise).all():
-            return row, pairwise
-        squeezed = distance_step(self.squeezed, self.robot_xy_m, points_xy_m)
-        return (
-            _through_squeeze(row, squeezed.robot_row),
-            _through_squeeze(pairwise, squeezed.pairwise),
-        )
+
+        def steps(gmap: GeometricMap) -> tuple[npt.NDArray[np.float64], ...]:
+            step = distance_step(gmap, self.robot_xy_m, points_xy_m)
+            return step.robot_row, step.pairwise
+
+        row, pairwise = self._through_squeeze(steps)
+        return row, pairwise
 
     def distance_step_avoiding(
         self, points_xy_m: npt.NDArray[np.float64], forbidden: Sequence[Circle]
@@ -152,18 +144,30 @@ class PlanningGeometry:
         discs, the lengths of the paths :meth:`path_to` takes with the same discs; both
         exact on the coarse graph (one Dijkstra per point: for the few spots of a tour);
         through a squeeze where nothing else reaches."""
-        row, pairwise = self._exact_steps(self.gmap, points_xy_m, forbidden)
-        if np.isfinite(row).all() and np.isfinite(pairwise).all():
-            return row, pairwise
-        s_row, s_pairwise = self._exact_steps(self.squeezed, points_xy_m, forbidden)
-        return _through_squeeze(row, s_row), _through_squeeze(pairwise, s_pairwise)
+        row, pairwise = self._through_squeeze(
+            lambda gmap: self._exact_steps(gmap, points_xy_m, forbidden)
+        )
+        return row, pairwise
+
+    def _through_squeeze(
+        self, distances: Callable[[GeometricMap], tuple[npt.NDArray[np.float64], ...]]
+    ) -> tuple[npt.NDArray[np.float64], ...]:
+        """``distances`` on the robot's map, and where any is infinite, those of the
+        squeezed map in its place (computed only then)."""
+        direct = distances(self.gmap)
+        if all(np.isfinite(d).all() for d in direct):
+            return direct
+        return tuple(
+            np.where(np.isfinite(d), d, s)
+            for d, s in zip(direct, distances(self.squeezed), strict=True)
+        )
 
     def _exact_steps(
         self,
         base: GeometricMap,
         points_xy_m: npt.NDArray[np.float64],
         forbidden: Sequence[Circle],
-    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    ) -> tuple[npt.NDArray[np.float64], ...]:
         gmap = _AvoidingMap(base, forbidden, self.robot_xy_m) if forbidden else base
         return (
             distances_from(gmap, self.robot_xy_m, points_xy_m),
@@ -267,10 +271,12 @@ class PlanningGeometry:
 
     def _navigable_at(self, xy_m: tuple[float, float]) -> bool:
         """Whether the cell at (x, y) is navigable at the robot's inflation."""
-        info = self.info
-        col = math.floor((xy_m[0] - info.origin_x_m) / info.resolution_m)
-        row = math.floor((xy_m[1] - info.origin_y_m) / info.resolution_m)
-        return 0 <= row < info.rows and 0 <= col < info.cols and bool(self.gmap.nav[row, col])
+        row, col = cell_of(self.info, *xy_m)
+        return (
+            0 <= row < self.info.rows
+            and 0 <= col < self.info.cols
+            and bool(self.gmap.nav[row, col])
+        )
 
     @cached_property
     def reachable(self) -> npt.NDArray[np.bool_]:
@@ -286,20 +292,18 @@ class PlanningGeometry:
     @cached_property
     def squeezed(self) -> GeometricMap:
         """The map inflated by ``robot_radius_m - squeeze_m`` (``GridParams.squeezed``)."""
-        if self._cache is not None:
-            return self._cache.geometric_map(
-                self.gmap.cells, self.info, self._squeezed_params, self.traversed
-            )
-        return GeometricMap(self.gmap.cells, self.info, self._squeezed_params, self.traversed)
+        return self._map(self._squeezed_params)
 
     @cached_property
     def comfortable(self) -> GeometricMap:
         """The map inflated by the comfortable clearance (built on the first route)."""
+        return self._map(self._comfortable_params)
+
+    def _map(self, params: GridParams) -> GeometricMap:
+        """The stage's grid with ``params``, from the cache when there is one."""
         if self._cache is not None:
-            return self._cache.geometric_map(
-                self.gmap.cells, self.info, self._comfortable_params, self.traversed
-            )
-        return GeometricMap(self.gmap.cells, self.info, self._comfortable_params, self.traversed)
+            return self._cache.geometric_map(self.gmap.cells, self.info, params, self.traversed)
+        return GeometricMap(self.gmap.cells, self.info, params, self.traversed)
 
     def path_to(
         self, x_m: float, y_m: float, forbidden: Sequence[Circle] = ()

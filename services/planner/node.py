@@ -296,27 +296,15 @@ class PlannerService:
                 sup.committed = None  # the waypoint left the plan or cannot be reached
             else:
                 ctx.counters["committed_cycles"] += 1
-        for waypoint in () if chosen is not None else decision.waypoints:
-            if sup.is_banned(waypoint.x_m, waypoint.y_m, now):
-                ctx.counters["banned_waypoints"] += 1
-                continue
-            path = geometry.path_to(waypoint.x_m, waypoint.y_m, avoid)
-            if path is not None:
-                chosen = (waypoint, path)
-                break
-            ctx.counters["unreachable_waypoints"] += 1
+        if chosen is None:
+            chosen = self._first_reachable(decision.waypoints, geometry, avoid, now, ctx)
         if chosen is None and decision.forbidden:
             # Every way to every waypoint closed by the forbidden objects' full margin:
             # pass them at the narrow one (still outside r_visit of their estimates).
             narrow = (*narrowed(decision.forbidden), *sup.blocked_discs(now))
-            for waypoint in decision.waypoints:
-                if sup.is_banned(waypoint.x_m, waypoint.y_m, now):
-                    continue
-                path = geometry.path_to(waypoint.x_m, waypoint.y_m, narrow)
-                if path is not None:
-                    chosen = (waypoint, path)
-                    ctx.counters["narrow_margin_paths"] += 1
-                    break
+            chosen = self._first_reachable(decision.waypoints, geometry, narrow, now)
+            if chosen is not None:
+                ctx.counters["narrow_margin_paths"] += 1
         goal_xy = (chosen[0].x_m, chosen[0].y_m) if chosen else None
         sup.note_goal(goal_xy, now)
         dwell = chosen[0].dwell_s if chosen else 0.0
@@ -335,6 +323,29 @@ class PlannerService:
         else:
             self._publish_goal(ctx, None, stop=True)
         self.last_detail = "; ".join(notes)
+
+    def _first_reachable(
+        self,
+        waypoints: Sequence[Waypoint],
+        geometry: PlanningGeometry,
+        avoid: Sequence[Circle],
+        now: float,
+        ctx: TickContext | None = None,
+    ) -> tuple[Waypoint, np.ndarray] | None:
+        """The plan's first waypoint not banned by the supervisor that a path outside
+        ``avoid`` reaches, with the path; with ``ctx``, banned and unreachable ones are
+        counted."""
+        for waypoint in waypoints:
+            if self.supervisor.is_banned(waypoint.x_m, waypoint.y_m, now):
+                if ctx is not None:
+                    ctx.counters["banned_waypoints"] += 1
+                continue
+            path = geometry.path_to(waypoint.x_m, waypoint.y_m, avoid)
+            if path is not None:
+                return waypoint, path
+            if ctx is not None:
+                ctx.counters["unreachable_waypoints"] += 1
+        return None
 
     @staticmethod
     def _committed_waypoint(

@@ -15,8 +15,8 @@ refused (the grid convention of navigable space, so a path through navigable cel
 free): the base stops and reports a collision (once per contact), waits
 ``blocked_retry_s`` and tries again (a different goal is taken at once). Like a local
 planner that drops the velocities that would collide (the dynamic window of Fox, Burgard &
-Thrun, IEEE RAM 1997), the retry first looks for a heading within 60° of the way on (else
-within 120°) whose first few centimetres the bumper allows, turns to it and drives
+Thrun, IEEE RAM 1997), the retry first looks for the heading nearest the way on (within
+120°) whose first few centimetres the bumper allows, turns to it and drives
 ``_ESCAPE_M`` along it,
 then follows the path again: a robot touching a corner with the path leading past it
 slides off instead of pushing into it for ever (at most ``_ESCAPES`` times per goal). The
@@ -46,15 +46,13 @@ _CONTACT_RELEASE_M = 0.03
 #: After a bumper contact the base turns in place until the carrot is this close to ahead.
 _ALIGNED_RAD = 0.05
 #: Escape headings tried after a contact: this far apart [rad], up to _ESCAPE_MAX_RAD off
-#: the way on (smallest first, left before right).
-_ESCAPE_STEP_RAD = math.radians(15.0)
-_ESCAPE_MAX_RAD = math.radians(60.0)
-#: ... and up to this far off [rad] when none within _ESCAPE_MAX_RAD is open: the bumper
-#: takes a point's clearance from its cell, so a robot stopped within millimetres of a
-#: cell corner in a passage barely wider than itself (dev house_10, 0.41 m corner to
-#: corner) has every heading towards the way on start in a cell nearer an obstacle, and
+#: the way on (smallest first, left before right). As far as 120°: the bumper takes a
+#: point's clearance from its cell, so a robot stopped within millimetres of a cell
+#: corner in a passage barely wider than itself (dev house_10, 0.41 m corner to corner)
+#: has every heading within 60° of the way on start in a cell nearer an obstacle, and
 #: one sideways (into the cell beside, farther from it) as the only way out.
-_ESCAPE_WIDE_RAD = math.radians(120.0)
+_ESCAPE_STEP_RAD = math.radians(15.0)
+_ESCAPE_MAX_RAD = math.radians(120.0)
 #: An escape drives this far [m] at _ESCAPE_SPEED_MPS; a heading is open when the bumper
 #: allows every point _ESCAPE_PROBE_M [m] along it, and along the headings the turn may
 #: end at (within _ALIGNED_RAD): from the fractions of a millimetre of the first
@@ -277,8 +275,7 @@ class DiffDriveBase:
     def _escape_heading(self, follow: _Follow) -> float | None:
         """After a contact: None when the way on (the carrot's bearing) is open or the
         goal has used its escapes; else the nearest heading to it, within
-        _ESCAPE_MAX_RAD, else within _ESCAPE_WIDE_RAD, whose first centimetres the bumper
-        allows (None if none)."""
+        _ESCAPE_MAX_RAD, whose first centimetres the bumper allows (None if none)."""
         if follow.escapes >= _ESCAPES or follow.path.shape[0] == 0:
             return None
         path = follow.path
@@ -298,7 +295,7 @@ class DiffDriveBase:
 
         if open_along(bearing):
             return None
-        steps = round(_ESCAPE_WIDE_RAD / _ESCAPE_STEP_RAD)  # the narrow ones first
+        steps = round(_ESCAPE_MAX_RAD / _ESCAPE_STEP_RAD)
         for k in range(1, steps + 1):
             for sign in (1.0, -1.0):
                 heading = wrap_angle(bearing + sign * k * _ESCAPE_STEP_RAD)

@@ -46,6 +46,16 @@ def test_through_a_door_0_7_m_wide() -> None:
     assert math.dist(tuple(path[-1]), (6.0, 2.0)) < 0.06
 
 
+def drawn_map(lines: tuple[str, ...]) -> tuple[np.ndarray, GridInfo]:
+    """A 5 cm map drawn north up (# occupied, . free, ? unknown), origin at its corner."""
+    cells = np.array(
+        [[{"#": 100, ".": 0, "?": -1}[ch] for ch in line] for line in reversed(lines)],
+        dtype=np.int8,
+    )
+    rows, cols = cells.shape
+    return cells, GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=rows, cols=cols)
+
+
 #: The robot's own map of dev house_01 where an arm chair and a cart stand 0.42 m apart
 #: corner to corner, the only way into its kitchen (5 cm cells, north up; # occupied,
 #: . free, ? unknown). The lidar marks a cell wherever a beam ends in it, so each piece
@@ -87,12 +97,7 @@ CHAIR_AND_CART = (
 
 
 def test_between_furniture_where_the_houses_agent_walks_as_the_lidar_maps_it() -> None:
-    rows = len(CHAIR_AND_CART)
-    cells = np.array(
-        [[{"#": 100, ".": 0, "?": -1}[ch] for ch in line] for line in reversed(CHAIR_AND_CART)],
-        dtype=np.int8,
-    )
-    info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=rows, cols=41)
+    cells, info = drawn_map(CHAIR_AND_CART)
     geometry = PlanningGeometry(cells, info, (0.5, 1.5), SETTINGS)  # beside the cart
     path = geometry.path_to(1.0, 0.3)  # past the chair, towards the kitchen
     assert path is not None
@@ -176,12 +181,7 @@ TABLE_AND_STAND = (
 
 
 def test_between_a_table_and_a_stand_into_the_hall_as_the_lidar_maps_it() -> None:
-    rows = len(TABLE_AND_STAND)
-    cells = np.array(
-        [[{"#": 100, ".": 0, "?": -1}[ch] for ch in line] for line in reversed(TABLE_AND_STAND)],
-        dtype=np.int8,
-    )
-    info = GridInfo(resolution_m=0.05, origin_x_m=0.0, origin_y_m=0.0, rows=rows, cols=34)
+    cells, info = drawn_map(TABLE_AND_STAND)
     geometry = PlanningGeometry(cells, info, (1.3, 0.5), SETTINGS)  # in the living room
     goal = (0.3, 1.05)  # in the hall
     assert not geometry.reachable[int(goal[1] / 0.05), int(goal[0] / 0.05)]
