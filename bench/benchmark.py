@@ -9,10 +9,11 @@ or a folder of ProcTHOR house JSON. Per house and family, from the episode seed:
 - categories are drawn from :data:`TARGET_CATEGORIES` present in the house and reachable
   from the start (a true-map check with the robot's radius); for the avoidance and
   disjunctive families the mission must be feasible on the true map with the forbidden
-  objects' ranges closed (:func:`feasible`); the third disjunctive instantiation takes
-  ``d`` absent from the house, so that one branch is impossible;
+  objects' ranges closed, by distance alone as the monitor measures them, through walls
+  (:func:`feasible`); the third disjunctive instantiation takes ``d`` absent from the
+  house, so that one branch is impossible;
 - start poses are seeded free cells with clearance, at least ``min_start_separation_m``
-  apart, outside r_visit of every object the mission names;
+  apart, outside r_visit + 0.3 m of every object the mission names (through walls too);
 - the **negative set**: ``F a`` with ``a`` absent from the house; the right outcome is
   INFEASIBLE, never ACCEPTED.
 
@@ -203,7 +204,9 @@ class TrueMap:
 
     house: House
     navigable: npt.NDArray[np.bool_] = field(init=False)
-    _near: dict[tuple[str, float], npt.NDArray[np.bool_]] = field(init=False, default_factory=dict)
+    _near: dict[tuple[str, float, bool], npt.NDArray[np.bool_]] = field(
+        init=False, default_factory=dict
+    )
 
     def __post_init__(self) -> None:
         h = self.house
@@ -221,20 +224,32 @@ class TrueMap:
             axis=1,
         )
 
-    def near_mask(self, categories: Iterable[str], radius_m: float) -> npt.NDArray[np.bool_]:
+    def near_mask(
+        self, categories: Iterable[str], radius_m: float, through_walls: bool = False
+    ) -> npt.NDArray[np.bool_]:
         """Cells within ``radius_m`` of the footprint of an instance of the categories
         with no wall between the cell and the instance's centre (computed once per
         category and radius): a spot 0.7 m from a microwave through the kitchen wall is
-        near it by distance, but no one would call it a visit."""
+        near it by distance, but no one would call it a visit.
+
+        ``through_walls``: by distance alone, the range the mission monitor and every
+        planner give a *forbidden* object (a robot's occupancy grid cannot tell a wall
+        from furniture, so they measure no sight). A mission whose only way passes behind
+        a wall within r_visit of a forbidden object is satisfiable for the judge, which
+        counts a violation only in sight, and for no method (dev house_09: four house
+        plants along both sides of the only corridor to the sofa, the known-map planner
+        INFEASIBLE at 4 s)."""
         out = np.zeros(self.house.occupancy.shape, dtype=bool)
         for category in set(categories):
-            key = (category, radius_m)
+            key = (category, radius_m, through_walls)
             if key not in self._near:
-                self._near[key] = self._near_one(category, radius_m)
+                self._near[key] = self._near_one(category, radius_m, through_walls)
             out |= self._near[key]
         return out
 
-    def _near_one(self, category: str, radius_m: float) -> npt.NDArray[np.bool_]:
+    def _near_one(
+        self, category: str, radius_m: float, through_walls: bool
+    ) -> npt.NDArray[np.bool_]:
         wanted = {category}
         rows, cols = self.house.occupancy.shape
         out = np.zeros((rows, cols), dtype=bool)
@@ -260,7 +275,8 @@ class TrueMap:
                 axis=1,
             )
             near = polygon_distances(pts, obj.footprint) <= radius_m
-            near[near] = walls.clear(pts[near], self.house.sight_point(obj))
+            if not through_walls:
+                near[near] = walls.clear(pts[near], self.house.sight_point(obj))
             out[rr.ravel()[near], cc.ravel()[near]] = True
         return out
 
@@ -299,7 +315,7 @@ def feasible(
     def branch(visit: Sequence[str], avoid: Sequence[str]) -> bool:
         if any(c not in present for c in visit):
             return False
-        closed = true_map.near_mask(avoid, R_VISIT_M + 0.05) if avoid else None
+        closed = true_map.near_mask(avoid, R_VISIT_M + 0.05, through_walls=True) if avoid else None
         if closed is not None:
             row, col = true_map.house.cell_of(*start_xy)
             if closed[row, col]:
@@ -328,16 +344,26 @@ def start_poses(
     clearance = (
         ndimage.distance_transform_edt(~true_map.house.occupancy) * true_map.house.resolution_m
     )
+    avoid = list(avoid)
     ok = main & (clearance >= 0.35) & ~true_map.near_mask(avoid, R_VISIT_M + 0.3)
     candidates = true_map.cells_xy(ok)
     if candidates.shape[0] == 0:
         candidates = true_map.cells_xy(main)
     order = list(range(candidates.shape[0]))
     rng.shuffle(order)
+    # Nor behind a wall within that range: the monitor, measuring by distance alone, would
+    # credit (or find violated) at the start what the judge does not. Skipped in the
+    # shuffled order rather than left out of it, so that every other draw stays as it was.
+    behind_wall = true_map.near_mask(avoid, R_VISIT_M + 0.3, through_walls=True)
+    res = true_map.house.resolution_m
+    origin = (true_map.house.origin_x_m, true_map.house.origin_y_m)
     chosen: list[tuple[float, float]] = []
     for sep in (separation_m, separation_m / 2, 0.0):
         for i in order:
             xy = (float(candidates[i, 0]), float(candidates[i, 1]))
+            cell = (int((xy[1] - origin[1]) // res), int((xy[0] - origin[0]) // res))
+            if behind_wall[cell] and ok[cell]:
+                continue
             if all(math.dist(xy, c) >= sep for c in chosen):
                 chosen.append(xy)
             if len(chosen) == n:

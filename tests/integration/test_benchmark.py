@@ -18,6 +18,8 @@ from bench.benchmark import (
     MISSIONS,
     EpisodeSpec,
     TrueMap,
+    feasible,
+    instantiate,
     metrics,
     parse_method,
     plan_episodes,
@@ -45,6 +47,29 @@ def test_an_object_near_only_through_a_wall_is_not_reachable() -> None:
     bathroom_side = np.array([[10.2, 10.3]])  # 0.72 m from its footprint
     assert polygon_distances(bathroom_side, microwave.footprint)[0] < 0.75
     assert not true_map.near_mask(["microwave"], 0.75)[house.cell_of(10.2, 10.3)]
+
+
+@pytest.mark.skipif(not DEV.is_dir(), reason="the development houses are not beside the project")
+def test_a_forbidden_range_is_closed_through_walls() -> None:
+    """Dev house_09: house plants stand on both sides of the wall along the only corridor
+    to the sofa. In sight only, a way past them is open (the judge would count no
+    violation); the monitor and the planners measure by distance, through the wall, and
+    for them it is shut, so no avoidance mission is drawn that needs it."""
+    house = load_house(str(DEV / "house_09.json"))
+    true_map = TrueMap(house)
+    start = (1.875, 6.475)
+    in_sight = true_map.near_mask(["house plant"], 0.8)
+    by_distance = true_map.near_mask(["house plant"], 0.8, through_walls=True)
+    assert (in_sight <= by_distance).all() and (by_distance & ~in_sight).any()
+    assert "sofa" in true_map.reachable_categories(start, in_sight)
+    assert "sofa" not in true_map.reachable_categories(start, by_distance)
+    cats = {"a": "sofa", "b": "garbage can", "c": "house plant"}
+    assert not feasible(true_map, start, "avoidance", cats)
+    for placed, pose, *_ in instantiate("avoidance", str(DEV / "house_09.json"), 0, 3, 3):
+        assert placed != cats
+        assert feasible(true_map, pose[:2], "avoidance", placed)
+        named = true_map.near_mask(placed.values(), 0.75 + 0.3, through_walls=True)
+        assert not named[house.cell_of(*pose[:2])]
 
 
 @pytest.mark.skipif(not DEV.is_dir(), reason="the development houses are not beside the project")
