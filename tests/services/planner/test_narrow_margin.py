@@ -21,7 +21,7 @@ from services.planner.strategies.frontier_then_target import (
     FORBIDDEN_MARGIN_M,
     NARROW_FORBIDDEN_MARGIN_M,
 )
-from tests.services.planner.test_frontier_then_target import obj
+from tests.services.planner.baseline_fixtures import obj
 
 SETTINGS = Settings()
 R_VISIT = SETTINGS.mission.r_visit_m
