@@ -133,7 +133,14 @@ def table4_kind() -> TableKind:
 
 
 #: The mechanisms of ``coexplore_verified`` (``settings.verification``), one ablation row each.
-VERIFIED_MECHANISMS = ("retire", "verify_credit", "belief_values", "look_again", "reorder")
+VERIFIED_MECHANISMS = (
+    "retire",
+    "verify_credit",
+    "credit_walk_up",
+    "belief_values",
+    "look_again",
+    "reorder",
+)
 
 
 def verified_kind() -> TableKind:

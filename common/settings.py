@@ -169,6 +169,12 @@ class Settings(BaseSettings):
         return self.strategy in VERIFIED_STRATEGIES
 
     @property
+    def credit_walk_up(self) -> bool:
+        """Whether a needed atom is credited only where the robot could walk up to the
+        object on its map (``verification.credit_walk_up``, under the existence belief)."""
+        return self.verified and self.verification.credit_walk_up
+
+    @property
     def credit_radius_m(self) -> float:
         """The distance [m] within which an atom the mission needs true is credited:
         r_visit (the paper), less ``verification.credit_margin_m`` under verify before

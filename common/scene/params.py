@@ -176,6 +176,12 @@ class VerificationParams(BaseModel):
     #: is then one outside r_visit of the object (dev house_00: a floor lamp credited
     #: from 0.74 m of its estimate, 0.91 m of the lamp). Negated atoms keep r_visit.
     credit_margin_m: float = Field(default=0.2, ge=0)
+    #: An atom the mission needs true is credited only where the robot could walk up to
+    #: the object's estimated footprint on its map without a detour (``common/grid/
+    #: approach.py``), and mission waypoints are such spots when there is one: near by
+    #: distance through a wall is no visit (dev house_06: a desk credited from behind the
+    #: wall it stands against). Negated atoms keep distance alone.
+    credit_walk_up: bool = True
     #: While the robot stands still, a keyframe every this long [s] (0: never), so the
     #: target of a dwell is looked at again.
     still_keyframe_period_s: float = Field(default=1.0, ge=0)

@@ -32,6 +32,13 @@ Status after each step:
   in ``F bed & G !sofa``), the monitor stops at the first acceptance;
 - ``running``: otherwise.
 
+Beyond the paper, *credit on a walk-up* (``walk_up`` given to :meth:`MissionModel.step`,
+the ``coexplore_verified`` method with ``verification.credit_walk_up``): an atom the
+mission needs true is credited only from an object the robot could walk up to on its map
+without a detour (``common/grid/approach.py``); near by distance through a wall is no
+visit. Negated atoms keep distance alone; the judge, which has the house's walls, is
+given no such test.
+
 Both verdicts latch: later steps leave the state unchanged. Before the first step the
 status is ``running`` whatever q0 is (the empty trace is "before the first
 observation").
@@ -40,7 +47,7 @@ observation").
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any, Literal
@@ -110,6 +117,11 @@ class SceneObject:
         xs = [px for px, _ in self.footprint]
         ys = [py for _, py in self.footprint]
         return min(xs), max(xs), min(ys), max(ys)
+
+
+#: Whether the robot at (x, y) [m] could walk up to an object on its map without a
+#: detour (``common/grid/approach.py``).
+WalkUpTest = Callable[[float, float, SceneObject], bool]
 
 
 @dataclass(frozen=True)
@@ -247,9 +259,11 @@ class MissionModel:
         y_m: float,
         objects: Iterable[SceneObject],
         radius_m: float | None = None,
+        walk_up: WalkUpTest | None = None,
     ) -> dict[str, SceneObject]:
         """Per category with an instance within ``radius_m`` (default r_visit) of (x_m,
-        y_m), the instance of highest belief among them (the first of equals)."""
+        y_m), and one the robot could ``walk_up`` to when given, the instance of highest
+        belief among them (the first of equals)."""
         radius = self.r_visit_m if radius_m is None else radius_m
         wanted = {p.category for p in self.propositions.values()}
         near: dict[str, SceneObject] = {}
@@ -260,7 +274,7 @@ class MissionModel:
             best = near.get(category)
             if best is not None and best.belief >= obj.belief:
                 continue
-            if obj.within(x_m, y_m, radius):
+            if obj.within(x_m, y_m, radius) and (walk_up is None or walk_up(x_m, y_m, obj)):
                 near[category] = obj
         return near
 
@@ -283,15 +297,17 @@ class MissionModel:
         objects: Iterable[SceneObject],
         dt_s: float,
         stamp_s: float,
+        walk_up: WalkUpTest | None = None,
     ) -> MonitorState:
-        """One monitor step with the robot at (x_m, y_m) seeing ``objects``."""
+        """One monitor step with the robot at (x_m, y_m) seeing ``objects``; the atoms the
+        mission needs true only from objects it could ``walk_up`` to, when given."""
         if state.done:
             return state
         objects = list(objects)
         near = self.nearby(x_m, y_m, objects)
         strict = near
-        if self.credit_radius_m is not None and self.positive_atoms:
-            strict = self.nearby(x_m, y_m, objects, self.credit_radius_m)
+        if self.positive_atoms and (self.credit_radius_m is not None or walk_up is not None):
+            strict = self.nearby(x_m, y_m, objects, self.credit_radius_m, walk_up)
         stay: dict[str, float] = {}
         true: list[str] = []
         credits: list[AtomCredit] = []
@@ -384,9 +400,10 @@ class MissionMonitor:
         objects: Iterable[SceneObject | tuple[str, float, float]],
         dt_s: float,
         stamp_s: float,
+        walk_up: WalkUpTest | None = None,
     ) -> MonitorState:
         objs = [o if isinstance(o, SceneObject) else SceneObject(*o) for o in objects]
-        self.state = self.model.step(self.state, x_m, y_m, objs, dt_s, stamp_s)
+        self.state = self.model.step(self.state, x_m, y_m, objs, dt_s, stamp_s, walk_up)
         return self.state
 
     def declare_infeasible(self, reason: str = "") -> bool:

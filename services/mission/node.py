@@ -6,7 +6,10 @@ loads another mission at run time.
 
 Each tick the monitor (:mod:`services.mission.monitor`) steps once with the latest pose
 and the latest scene graph; ``mission/state`` goes out every tick, ``mission/dfa`` on the
-first tick, after every change of mission and every 2 s (for late joiners).
+first tick, after every change of mission and every 2 s (for late joiners). With credit
+on a walk-up (``settings.credit_walk_up``, beyond the paper) it also rebuilds the map from
+``map/grid`` and credits a needed atom only from an object the robot could walk up to on
+it (``common/grid/approach.py``).
 
 **Persistence.** With ``settings.mission.state_dir`` set, the mission and the monitor
 state are written to ``<state_dir>/mission_<robot>.json`` (atomically) after every tick
@@ -30,11 +33,15 @@ from typing import Any
 from common import keys
 from common.bus.service import Input, RequestHandler, TickContext
 from common.codec import DecodeError, decode, encode
+from common.grid.approach import walks_up
+from common.grid.occupancy import GridAssembler
 from common.ltlf.dfa import dfa_to_msg
 from common.ltlf.mission_file import effective_atoms, load_mission, parse_placeholders
 from common.ltlf.parser import LtlfSyntaxError
 from common.msgs import (
     Ack,
+    GridDelta,
+    GridSnapshot,
     MissionSpec,
     ObjectNode,
     Plan,
@@ -44,7 +51,13 @@ from common.msgs import (
     SetMissionRequest,
 )
 from common.settings import Settings
-from services.mission.monitor import MissionModel, MissionMonitor, MonitorState, SceneObject
+from services.mission.monitor import (
+    MissionModel,
+    MissionMonitor,
+    MonitorState,
+    SceneObject,
+    WalkUpTest,
+)
 
 log = logging.getLogger("coexplore.mission")
 
@@ -74,6 +87,12 @@ class MissionService:
             # The planner's view of exploration, from the previous tick (it reads ours).
             Input(keys.plan(r), Plan, producer="planner", lag=1, keep_last=1),
         )
+        #: The map, for credit on a walk-up only (the paper's monitor measures distance).
+        self.grid: GridAssembler | None = None
+        if settings.credit_walk_up:
+            self.grid = GridAssembler()
+            grid = Input(keys.grid(r), (GridSnapshot, GridDelta), producer="mapping")
+            self.inputs = (*self.inputs, grid)
         #: Whether frontiers worth exploring remain (None until the planner has said).
         self.frontiers_remain: bool | None = None
         #: Consecutive plans with nothing to do (no frontier, no reachable target).
@@ -227,8 +246,14 @@ class MissionService:
             idle = plan.exploration_done and not plan.waypoints
             self.idle_plans = self.idle_plans + 1 if idle else 0
             self.plan_note = plan.note
+        if self.grid is not None:
+            for msg in ctx.inbox.get(keys.grid(self.robot), []):
+                if isinstance(msg, GridSnapshot | GridDelta) and not self.grid.apply(msg):
+                    ctx.counters["grid_deltas_rejected"] += 1
         if self.pose is not None:
-            self.monitor.step(self.pose.x_m, self.pose.y_m, self.objects, ctx.dt_s, ctx.stamp_s)
+            self.monitor.step(
+                self.pose.x_m, self.pose.y_m, self.objects, ctx.dt_s, ctx.stamp_s, self._walk_up()
+            )
         if self.frontiers_remain is not None and self.monitor.check_infeasible(
             (o.category for o in self.objects), self.frontiers_remain
         ):
@@ -253,6 +278,19 @@ class MissionService:
         key = keys.mission_state(self.robot)
         ctx.publish(key, model.to_msg(self.monitor.state, ctx.header(key)))
         self._persist()
+
+    def _walk_up(self) -> WalkUpTest | None:
+        """Credit on a walk-up, on the latest map (None: by distance alone, also before
+        the first map)."""
+        grid = self.grid
+        if grid is None or grid.cells is None or grid.info is None:
+            return None
+        cells, info = grid.cells, grid.info
+
+        def walk_up(x_m: float, y_m: float, obj: SceneObject) -> bool:
+            return walks_up(cells, info, (x_m, y_m), obj.footprint or ((obj.x_m, obj.y_m),))
+
+        return walk_up
 
     def health_detail(self) -> tuple[str, str]:
         s = self.monitor.state

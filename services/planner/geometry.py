@@ -11,6 +11,7 @@ from functools import cached_property
 import numpy as np
 import numpy.typing as npt
 
+from common.grid.approach import walks_up
 from common.grid.geometric_map import (
     GeometricMap,
     distance_step,
@@ -69,6 +70,11 @@ class GeometryCache:
 
 #: The order in which spots are looked for (:meth:`PlanningGeometry._candidates`).
 _TIERS = (0, 1, 2, 3)
+#: Spots tried for a walk-up (``common/grid/approach.py``), cheapest first, at most this
+#: many, each at least _WALK_UP_APART_M [m] from those that failed (the spots of one side
+#: of a wall are neighbours: a few tell whether that side will do).
+_WALK_UP_TRIES = 16
+_WALK_UP_APART_M = 0.25
 
 
 def _same_mask(a: npt.NDArray[np.bool_] | None, b: npt.NDArray[np.bool_] | None) -> bool:
@@ -92,11 +98,17 @@ class PlanningGeometry:
         cache: GeometryCache | None = None,
         walls: Walls | None = None,
         traversed: npt.NDArray[np.bool_] | None = None,
+        walk_up: bool = False,
     ) -> None:
         radius = settings.grid.robot_radius_m
         #: The house's walls when known (an oracle strategy): a spot near an object
         #: must then have no wall between it and the object (:mod:`common.world.sight`).
         self.walls = walls
+        #: Credit on a walk-up (``Settings.credit_walk_up``): a spot near a footprint is
+        #: one the robot could walk up to it from (``common/grid/approach.py``) when
+        #: there is such a spot.
+        self.walk_up = walk_up and walls is None
+        self.cells = cells
         tight = settings.grid.model_copy(
             update={"robot_radius_m": radius + settings.planner.min_clearance_margin_m}
         )
@@ -218,13 +230,16 @@ class PlanningGeometry:
         r1 = min(info.rows, math.ceil((pts[:, 1].max() + within_m - info.origin_y_m) / res) + 1)
         if r1 <= r0 or c1 <= c0:
             return None
-        for tier in _TIERS:
-            rr, cc = self._candidates(r0, r1, c0, c1, tier)
-            if rr.size == 0:
-                continue
-            spot = self._nearest_in_range(rr + r0, cc + c0, footprint, within_m)
-            if spot is not None:
-                return spot
+        # With credit on a walk-up, a spot it could walk up from in any tier first, then
+        # any spot (the map may yet change; the monitor will not credit through a wall).
+        for needs_walk in (True, False) if self.walk_up else (False,):
+            for tier in _TIERS:
+                rr, cc = self._candidates(r0, r1, c0, c1, tier)
+                if rr.size == 0:
+                    continue
+                spot = self._nearest_in_range(rr + r0, cc + c0, footprint, within_m, needs_walk)
+                if spot is not None:
+                    return spot
         return None
 
     def _nearest_in_range(
@@ -233,6 +248,7 @@ class PlanningGeometry:
         cols: npt.NDArray[np.intp],
         footprint: Sequence[tuple[float, float]],
         within_m: float,
+        walk_up: bool = False,
     ) -> tuple[float, float] | None:
         info = self.info
         res = info.resolution_m
@@ -248,8 +264,23 @@ class PlanningGeometry:
             return None
         xy, d_fp = xy[ok], d_fp[ok]
         d_robot = np.hypot(xy[:, 0] - self.robot_xy_m[0], xy[:, 1] - self.robot_xy_m[1])
-        best = int(np.argmin(d_fp + 0.25 * d_robot))
-        return (float(xy[best, 0]), float(xy[best, 1]))
+        cost = d_fp + 0.25 * d_robot
+        if not walk_up:
+            best = int(np.argmin(cost))
+            return (float(xy[best, 0]), float(xy[best, 1]))
+        # The cheapest spot the robot could walk up from: tried by cost, skipping the
+        # neighbours of spots that failed (the same side of the same wall).
+        failed: list[tuple[float, float]] = []
+        for best in np.argsort(cost, kind="stable"):
+            spot = (float(xy[best, 0]), float(xy[best, 1]))
+            if any(math.dist(spot, f) < _WALK_UP_APART_M for f in failed):
+                continue
+            if walks_up(self.cells, info, spot, footprint):
+                return spot
+            failed.append(spot)
+            if len(failed) >= _WALK_UP_TRIES:
+                break
+        return None
 
     def _candidates(
         self, r0: int, r1: int, c0: int, c1: int, tier: int

@@ -264,7 +264,13 @@ class PlannerService:
         walls = oracle.walls if oracle is not None else None
         traversed = self.trail.mask(self.grid.info) if oracle is None else None
         geometry = PlanningGeometry(
-            *known, robot_xy, self.settings, self.geometry_cache, walls=walls, traversed=traversed
+            *known,
+            robot_xy,
+            self.settings,
+            self.geometry_cache,
+            walls=walls,
+            traversed=traversed,
+            walk_up=self.settings.credit_walk_up,
         )
         decision = self.strategy.decide(inputs, geometry, self.settings)
         notes = list(decision.notes)
