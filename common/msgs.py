@@ -298,7 +298,7 @@ class FrontierList(Message):
 class ObjectNode(Message):
     """An object prototype o = (λ, x, c, n, h) (paper eq. 4)."""
 
-    schema_version: Literal[4] = 4
+    schema_version: Literal[5] = 5
     object_id: int
     category: str
     x_m: float
@@ -323,6 +323,10 @@ class ObjectNode(Message):
     existence: float = Field(default=1.0, ge=0.0, le=1.0)
     #: Retired: the belief fell below the floor (kept to show what was doubted).
     retired: bool = False
+    #: Where the camera stood [m] for some of the views its footprint is made of (at most
+    #: ``fusion.MAX_SEEN_FROM``, spread apart): the sides it was seen from
+    #: (``common/grid/approach.py``); empty when unknown.
+    seen_from_xy_m: tuple[tuple[float, float], ...] = ()
 
 
 class RoomNode(Message):
@@ -341,7 +345,7 @@ class SceneGraph(Message):
     """Objects and rooms of S_k plus the related categories L_rel per mission category,
     ``scene/graph``."""
 
-    schema_version: Literal[5] = 5
+    schema_version: Literal[6] = 6
     header: Header
     objects: tuple[ObjectNode, ...]
     rooms: tuple[RoomNode, ...]

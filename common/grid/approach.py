@@ -14,7 +14,13 @@ is the walk: the shortest 4-connected path from the robot through cells not occu
 (unknown ones count as open) to an open cell next to the estimated footprint (``NEAR_M``)
 is at most ``DETOUR_FACTOR`` times its distance to the footprint plus ``DETOUR_M``. Around a
 chair or along a desk that is a few steps; through a wall, the way to the door.
-Lengths in metres.
+
+A wall can be thinner than ``NEAR_M`` (dev house_10: a television on a 5 cm wall between
+a bathroom and the living room it faces; the bathroom's cells lie 4 cm from it). When the
+object carries the places the camera saw it from (``ObjectNode.seen_from_xy_m``), a walk
+ends only on a side it was seen from: at an open cell e whose direction from the nearest
+footprint point p is within ``SIDE_MAX_DEG`` of the direction from p to one of those
+camera positions. Lengths in metres.
 """
 
 from __future__ import annotations
@@ -36,6 +42,9 @@ NEAR_M = 0.05
 #: ... unless no open cell is that close (an estimate inside the object, its surroundings
 #: occupied): then those within this [m].
 NEAR_FALLBACK_M = 0.3
+#: A walk ends on a side of the object seen from a camera within this angle [deg] (a bed
+#: seen from its foot counts its long sides, not a back turned to the camera).
+SIDE_MAX_DEG = 105.0
 #: A walk up may be this much longer than the distance ...
 DETOUR_FACTOR = 1.5
 #: ... plus this [m].
@@ -47,11 +56,13 @@ def walks_up(
     info: GridInfo,
     xy_m: tuple[float, float],
     footprint: Sequence[tuple[float, float]],
+    seen_from: Sequence[tuple[float, float]] = (),
 ) -> bool:
     """Whether the robot at ``xy_m`` [m] could walk up to ``footprint`` [m] (a point when
     it has one vertex) on the mapped ``cells`` (int8, ``OCCUPIED`` blocks) within
-    DETOUR_FACTOR times its distance to it plus DETOUR_M (module docstring): a search
-    from the robot, 4-connected, that stops at the first end of a walk it reaches."""
+    DETOUR_FACTOR times its distance to it plus DETOUR_M, on a side ``seen_from`` those
+    camera positions [m] when given (module docstring): a search from the robot,
+    4-connected, that stops at the first end of a walk it reaches."""
     fp = tuple((float(x), float(y)) for x, y in footprint)
     if not fp:
         raise ValueError("a footprint needs at least one point")
@@ -66,7 +77,7 @@ def walks_up(
     if not (r0 <= row < r1 and c0 <= col < c1):
         return False
     open_ = cells[r0:r1, c0:c1] != OCCUPIED
-    ends = _walk_ends(open_, info, r0, c0, fp)
+    ends = _walk_ends(open_, info, r0, c0, fp, tuple(seen_from))
     reached = np.zeros(open_.shape, dtype=bool)
     reached[row - r0, col - c0] = True
     for _step in range(math.ceil(budget / res) + 1):
@@ -90,9 +101,11 @@ def _walk_ends(
     r0: int,
     c0: int,
     footprint: tuple[tuple[float, float], ...],
+    seen_from: tuple[tuple[float, float], ...] = (),
 ) -> npt.NDArray[np.bool_]:
     """The open cells of the window (origin cell ``r0``, ``c0``) where a walk up to the
-    footprint ends (NEAR_M, else NEAR_FALLBACK_M), measured only near the footprint."""
+    footprint ends (NEAR_M, else NEAR_FALLBACK_M; on a side ``seen_from`` when given),
+    measured only near the footprint."""
     res = info.resolution_m
     xs = [p[0] for p in footprint]
     ys = [p[1] for p in footprint]
@@ -113,8 +126,54 @@ def _walk_ends(
     )
     d_fp = polygon_distances(centres, footprint).reshape(rr.shape)
     local = open_[b0:b1, a0:a1]
+    if seen_from:
+        side = _on_seen_side(centres, footprint, seen_from).reshape(rr.shape)
+        local = local & (side | (d_fp <= 0.0))  # the estimate's own cells: any side
     near = local & (d_fp <= NEAR_M + 0.5 * res)
     if not near.any():
         near = local & (d_fp <= NEAR_FALLBACK_M)
     ends[b0:b1, a0:a1] = near
     return ends
+
+
+def _on_seen_side(
+    points: npt.NDArray[np.float64],
+    footprint: tuple[tuple[float, float], ...],
+    cameras: tuple[tuple[float, float], ...],
+) -> npt.NDArray[np.bool_]:
+    """For each point (N, 2): whether its direction from the nearest point of the
+    footprint's outline is within SIDE_MAX_DEG of the direction from there to a camera
+    (a point on the outline: yes)."""
+    nearest = _nearest_points(points, np.asarray(footprint, dtype=np.float64).reshape(-1, 2))
+    out = points - nearest  # (N, 2)
+    length = np.hypot(out[:, 0], out[:, 1])
+    ok: npt.NDArray[np.bool_] = length < 1e-9
+    cos_max = math.cos(math.radians(SIDE_MAX_DEG))
+    for cx, cy in cameras:
+        to_cam = np.stack([cx - nearest[:, 0], cy - nearest[:, 1]], axis=1)
+        norm = np.hypot(to_cam[:, 0], to_cam[:, 1]) * length
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cos = np.where(norm > 1e-12, (out * to_cam).sum(axis=1) / norm, 1.0)
+        ok |= cos >= cos_max
+    return ok
+
+
+def _nearest_points(
+    points: npt.NDArray[np.float64], polygon: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """The point of the polygon's outline (a point or a segment with one or two vertices)
+    nearest to each point (N, 2); inside points are not special-cased (the caller's
+    distances are 0 there)."""
+    a = polygon
+    b = np.roll(polygon, -1, axis=0) if polygon.shape[0] > 1 else polygon
+    d = b - a  # (K, 2)
+    seg2 = (d * d).sum(axis=1)  # (K,)
+    rel = points[:, None, :] - a[None, :, :]  # (N, K, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(seg2 > 1e-18, (rel * d[None]).sum(axis=2) / seg2, 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    foot = a[None] + t[..., None] * d[None]  # (N, K, 2)
+    gap = np.hypot(foot[..., 0] - points[:, None, 0], foot[..., 1] - points[:, None, 1])
+    best = np.argmin(gap, axis=1)
+    nearest: npt.NDArray[np.float64] = foot[np.arange(points.shape[0]), best]
+    return nearest

@@ -101,6 +101,8 @@ class Prototype:
     retired: bool = False
     #: Keyframes that saw its position without detecting it.
     misses: int = 0
+    #: Where the camera stood for views of its footprint [m] (:func:`seen_from`).
+    seen_from: tuple[tuple[float, float], ...] = ()
     #: The last MAX_VIEWS views, oldest first (see the module docstring): bookkeeping,
     #: not part of the prototype's value.
     views: tuple[View, ...] = field(default=(), compare=False, repr=False)
@@ -290,6 +292,27 @@ def behind_footprint(
     return grown_behind(footprint, seen, size)
 
 
+#: At most this many camera positions are kept per prototype (:func:`seen_from`).
+MAX_SEEN_FROM = 6
+#: Camera positions closer than this [m] to one kept are left out.
+SEEN_FROM_APART_M = 0.5
+
+
+def seen_from(views: Sequence[View]) -> tuple[tuple[float, float], ...]:
+    """Where the camera stood for ``views`` (the newest first, then each farther than
+    SEEN_FROM_APART_M from those kept, at most MAX_SEEN_FROM), rounded to the
+    millimetre: the sides of the object the robot has seen it from."""
+    kept: list[tuple[float, float]] = []
+    for view in reversed(views):
+        camera = view[3]
+        if camera is None or any(math.dist(camera, k) < SEEN_FROM_APART_M for k in kept):
+            continue
+        kept.append((round(camera[0], 3), round(camera[1], 3)))
+        if len(kept) == MAX_SEEN_FROM:
+            break
+    return tuple(kept)
+
+
 def fuse(
     prototypes: Sequence[Prototype],
     obs: Observation,
@@ -323,6 +346,7 @@ def fuse(
         occluding_tolerance_m=occluding_tolerance_m,
     )
     behind = behind_footprint(footprint, groups[0], behind_size) if behind_size else ()
+    cameras = seen_from(groups[0])
     if index is None or proto is None:
         new = Prototype(
             next_id,
@@ -333,6 +357,7 @@ def fuse(
             footprint=footprint,
             behind=behind,
             log_odds=initial_log_odds,
+            seen_from=cameras,
             views=views,
         )
         return (*prototypes, new), next_id
@@ -350,6 +375,7 @@ def fuse(
         )
         if other_groups
         else (),
+        seen_from=cameras,
         views=views,
     )
     out = list(prototypes)

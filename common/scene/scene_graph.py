@@ -341,6 +341,7 @@ class SceneGraphBuilder:
             behind_xy_m=tuple((round(x, 3), round(y, 3)) for x, y in o.behind),
             existence=round(self.belief(o), 4),
             retired=o.retired,
+            seen_from_xy_m=o.seen_from,
         )
 
     def to_message(self, header: Header) -> SceneGraph:

@@ -92,6 +92,8 @@ class SceneObject:
     #: The prototype's id (-1: none, e.g. a true object) and its existence belief.
     object_id: int = -1
     belief: float = 1.0
+    #: Where the camera saw it from [m] (``ObjectNode.seen_from_xy_m``; empty: unknown).
+    seen_from: tuple[tuple[float, float], ...] = ()
 
     def distance_to(self, x_m: float, y_m: float) -> float:
         """Planar distance [m] from (x, y) to the object (its footprint when known)."""

@@ -134,6 +134,7 @@ class MissionService:
                 o.footprint_xy_m,
                 o.object_id,
                 o.existence if verified else 1.0,
+                o.seen_from_xy_m,
             )
             for o in scene.objects
             if not (verified and o.retired)
@@ -288,7 +289,8 @@ class MissionService:
         cells, info = grid.cells, grid.info
 
         def walk_up(x_m: float, y_m: float, obj: SceneObject) -> bool:
-            return walks_up(cells, info, (x_m, y_m), obj.footprint or ((obj.x_m, obj.y_m),))
+            footprint = obj.footprint or ((obj.x_m, obj.y_m),)
+            return walks_up(cells, info, (x_m, y_m), footprint, obj.seen_from)
 
         return walk_up
 

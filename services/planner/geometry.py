@@ -216,7 +216,10 @@ class PlanningGeometry:
         return None
 
     def approach_footprint(
-        self, footprint: Sequence[tuple[float, float]], within_m: float
+        self,
+        footprint: Sequence[tuple[float, float]],
+        within_m: float,
+        seen_from: Sequence[tuple[float, float]] = (),
     ) -> tuple[float, float] | None:
         """A reachable cell within ``within_m`` of the footprint polygon [m]: close to the
         footprint and, among such, close to the robot (cost d_footprint + d_robot / 4),
@@ -237,7 +240,9 @@ class PlanningGeometry:
                 rr, cc = self._candidates(r0, r1, c0, c1, tier)
                 if rr.size == 0:
                     continue
-                spot = self._nearest_in_range(rr + r0, cc + c0, footprint, within_m, needs_walk)
+                spot = self._nearest_in_range(
+                    rr + r0, cc + c0, footprint, within_m, needs_walk, seen_from
+                )
                 if spot is not None:
                     return spot
         return None
@@ -249,6 +254,7 @@ class PlanningGeometry:
         footprint: Sequence[tuple[float, float]],
         within_m: float,
         walk_up: bool = False,
+        seen_from: Sequence[tuple[float, float]] = (),
     ) -> tuple[float, float] | None:
         info = self.info
         res = info.resolution_m
@@ -275,7 +281,7 @@ class PlanningGeometry:
             spot = (float(xy[best, 0]), float(xy[best, 1]))
             if any(math.dist(spot, f) < _WALK_UP_APART_M for f in failed):
                 continue
-            if walks_up(self.cells, info, spot, footprint):
+            if walks_up(self.cells, info, spot, footprint, seen_from):
                 return spot
             failed.append(spot)
             if len(failed) >= _WALK_UP_TRIES:

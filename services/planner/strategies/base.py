@@ -65,9 +65,14 @@ class Geometry(Protocol):
         ...
 
     def approach_footprint(
-        self, footprint: Sequence[tuple[float, float]], within_m: float
+        self,
+        footprint: Sequence[tuple[float, float]],
+        within_m: float,
+        seen_from: Sequence[tuple[float, float]] = (),
     ) -> tuple[float, float] | None:
-        """A navigable point within ``within_m`` of a footprint polygon; None if none."""
+        """A navigable point within ``within_m`` of a footprint polygon (one the robot could
+        walk up to it from, on a side ``seen_from`` those camera positions, when the
+        geometry asks for a walk-up); None if none."""
         ...
 
 
@@ -145,7 +150,7 @@ def target_spot(
     Every strategy places its mission waypoints with this one function."""
     within = approach_distance_m(settings)
     if obj.footprint_xy_m:
-        return geometry.approach_footprint(obj.footprint_xy_m, within)
+        return geometry.approach_footprint(obj.footprint_xy_m, within, obj.seen_from_xy_m)
     return geometry.approach_point(obj.x_m, obj.y_m, within)
 
 

@@ -195,3 +195,46 @@ def test_the_planner_stands_on_the_desks_side_of_the_wall() -> None:
     assert spot is not None and spot[1] < 3.0
     assert polygon_distances(np.array([spot]), DESK)[0] <= within
     assert walks_up(cells, info, spot)
+
+
+def test_a_thin_wall_is_told_by_the_side_the_object_was_seen_from() -> None:
+    """Dev house_10: a television on a 5 cm wall, its front to the living room above, the
+    bathroom's cells 4 cm from it below. By distance and walk alone the bathroom side will
+    do; seen from the living room only, it does not."""
+    rows, cols = round(6.0 / RES), round(4.0 / RES)
+    cells = np.full((rows, cols), FREE, dtype=np.int8)
+    cells[0, :] = cells[-1, :] = cells[:, 0] = cells[:, -1] = OCCUPIED
+    cells[round(3.0 / RES), :] = OCCUPIED  # the wall: one row, y 3.00-3.05
+    info = GridInfo(resolution_m=RES, origin_x_m=0.0, origin_y_m=0.0, rows=rows, cols=cols)
+    tv = ((1.0, 3.02), (2.0, 3.02), (2.0, 3.09), (1.0, 3.09))
+    living_room, bathroom = (1.5, 3.45), (1.5, 2.7)
+    camera = ((1.8, 4.6),)
+    assert walk_up_on(cells, info, bathroom, tv)
+    assert not walk_up_on(cells, info, bathroom, tv, camera)
+    assert walk_up_on(cells, info, living_room, tv, camera)
+    # Seen from the bathroom too (through the door, say): either side.
+    assert walk_up_on(cells, info, bathroom, tv, (*camera, (1.2, 1.0)))
+    # A bed seen from its foot counts its long sides.
+    bed = ((1.0, 1.0), (1.9, 1.0), (1.9, 2.6), (1.0, 2.6))
+    open_room = np.full((rows, cols), FREE, dtype=np.int8)
+    assert walk_up_on(open_room, info, (2.3, 1.8), bed, ((1.45, 0.2),))
+
+
+def test_a_prototype_keeps_the_places_it_was_seen_from() -> None:
+    from common.scene.fusion import MAX_SEEN_FROM, Observation, Prototype, fuse
+
+    protos: tuple[Prototype, ...] = ()
+    next_id = 0
+    for k in range(10):
+        camera = (0.2 * k, 4.0)  # 0.2 m apart: every third kept
+        obs = Observation("fridge", 1.0, 1.0, 0.9, ((0.8, 1.2), (1.2, 1.2)), camera)
+        protos, _ = fuse(protos, obs, 2.5, next_id)
+        next_id = 1
+    (fridge,) = protos
+    assert fridge.seen_from[0] == (1.8, 4.0)  # the newest first
+    assert 1 < len(fridge.seen_from) <= MAX_SEEN_FROM
+    assert all(
+        abs(a[0] - b[0]) >= 0.5
+        for i, a in enumerate(fridge.seen_from)
+        for b in fridge.seen_from[:i]
+    )

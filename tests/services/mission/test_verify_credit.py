@@ -170,7 +170,9 @@ def test_mission_waypoints_stand_the_credit_margin_closer() -> None:
         def __init__(self) -> None:
             self.within: list[float] = []
 
-        def approach_footprint(self, footprint: object, within_m: float) -> tuple[float, float]:
+        def approach_footprint(
+            self, footprint: object, within_m: float, seen_from: object = ()
+        ) -> tuple[float, float]:
             self.within.append(within_m)
             return (0.0, 0.0)
 
