@@ -15,8 +15,9 @@ is the walk: the shortest 4-connected path from the robot through cells not occu
 is at most ``DETOUR_FACTOR`` times its distance to the footprint plus ``DETOUR_M``. Around a
 chair or along a desk that is a few steps; through a wall, the way to the door.
 
-A wall can be thinner than ``NEAR_M`` (dev house_10: a television on a 5 cm wall between
-a bathroom and the living room it faces; the bathroom's cells lie 4 cm from it). When the
+A wall can be thinner than the reach of those end cells (``NEAR_M`` and half a cell,
+7.5 cm; dev house_10: a television on a 5 cm wall between a bathroom and the living room
+it faces, the bathroom's cells 4 cm from it). When the
 object carries the places the camera saw it from (``ObjectNode.seen_from_xy_m``), a walk
 ends only on a side it was seen from: at an open cell e whose direction from the nearest
 footprint point p is within ``SIDE_MAX_DEG`` of the direction from p to one of those
