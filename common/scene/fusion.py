@@ -292,6 +292,32 @@ def behind_footprint(
     return grown_behind(footprint, seen, size)
 
 
+#: Vertices of the disc of :func:`with_size_disc`.
+SIZE_DISC_VERTICES = 12
+
+
+def with_size_disc(
+    shape: Sequence[tuple[float, float]], x_m: float, y_m: float, size: Size | None
+) -> tuple[tuple[float, float], ...]:
+    """``shape`` [m] grown to hold a disc (a SIZE_DISC_VERTICES-gon around it) of half the
+    typical long side of ``size`` around (x_m, y_m), for the planner's forbidden range
+    only: a table or a desk whose estimate covers part of it (the rest hidden by chairs or
+    seen from one corner) is kept away from as if it were its typical size around where
+    it was seen (``PerceptionParams.footprint_size_disc``); ``shape`` unchanged without a
+    size."""
+    if size is None:
+        return tuple(shape)
+    radius = 0.5 * size[0] / math.cos(math.pi / SIZE_DISC_VERTICES)  # the polygon holds the disc
+    ring = [
+        (
+            x_m + radius * math.cos(2 * math.pi * k / SIZE_DISC_VERTICES),
+            y_m + radius * math.sin(2 * math.pi * k / SIZE_DISC_VERTICES),
+        )
+        for k in range(SIZE_DISC_VERTICES)
+    ]
+    return tuple((round(x, 3), round(y, 3)) for x, y in convex_hull([*shape, *ring]))
+
+
 #: At most this many camera positions are kept per prototype (:func:`seen_from`).
 MAX_SEEN_FROM = 6
 #: Camera positions closer than this [m] to one kept are left out.
@@ -325,6 +351,7 @@ def fuse(
     occluding_tolerance_m: float = 0.1,
     other_groups: bool = False,
     behind_size: Size | None = None,
+    disc_size: Size | None = None,
 ) -> tuple[tuple[Prototype, ...], int]:
     """The prototypes after ``obs`` and the id of the prototype it went to (``next_id``
     when it started a new one, with belief ``initial_log_odds``). The footprint is that of
@@ -332,7 +359,9 @@ def fuse(
     of the other mapped objects), and with ``other_groups`` the footprints of the other
     groups of views (:func:`other_footprints`), and with a ``behind_size`` (the
     category's size prior) the footprint grown behind the faces seen
-    (:func:`behind_footprint`); the belief is the caller's (once per keyframe)."""
+    (:func:`behind_footprint`), and with a ``disc_size`` that grown footprint also holding
+    a disc around the prototype's position (:func:`with_size_disc`); the belief is the
+    caller's (once per keyframe)."""
     view: View = (obs.x_m, obs.y_m, obs.surface, obs.seen_from)
     index = nearest_same_category(prototypes, obs, merge_radius_m)
     proto = prototypes[index] if index is not None else None
@@ -355,7 +384,11 @@ def fuse(
             obs.y_m,
             obs.confidence,
             footprint=footprint,
-            behind=behind,
+            behind=(
+                with_size_disc(behind or footprint, obs.x_m, obs.y_m, disc_size)
+                if disc_size is not None
+                else behind
+            ),
             log_odds=initial_log_odds,
             seen_from=cameras,
             views=views,
@@ -378,6 +411,9 @@ def fuse(
         seen_from=cameras,
         views=views,
     )
+    if disc_size is not None:
+        grown = with_size_disc(behind or footprint, merged.x_m, merged.y_m, disc_size)
+        merged = replace(merged, behind=grown)
     out = list(prototypes)
     out[index] = merged
     return tuple(out), proto.object_id

@@ -86,6 +86,12 @@ class PerceptionParams(BaseModel):
     #: leaves unseen (``common/scene/sizes.py``), for the planner to keep a forbidden
     #: category's range from. False: the footprint as seen.
     footprint_behind: bool = True
+    #: Grow that footprint also to a disc around the prototype's position of half its
+    #: category's typical long side (``fusion.with_size_disc``), for the planner's
+    #: forbidden range only: a dining table's estimate that covers three quarters of it
+    #: (dev house_11) or a desk's that lies on the wall behind it (dev house_00). Off: an
+    #: option to measure.
+    footprint_size_disc: bool = False
     #: ProcTHOR placement annotations whose object types are the canonical vocabulary
     #: labels are matched to; empty: the copy in common/world/data/, else shared data.
     vocabulary_path: str = ""

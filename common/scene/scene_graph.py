@@ -216,6 +216,7 @@ class SceneGraphBuilder:
                 p.footprint_mapped_tolerance_m,
                 p.footprint_other_groups,
                 typical_sizes().get(category) if p.footprint_behind else None,
+                typical_sizes().get(category) if p.footprint_size_disc else None,
             )
             if used == self._next_object_id:
                 self._next_object_id += 1

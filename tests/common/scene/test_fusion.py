@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from common.scene.fusion import Observation, Prototype, fuse
+from common.msgs import ObjectNode
+from common.polygon import polygon_distances
+from common.scene.fusion import Observation, Prototype, fuse, with_size_disc
+from common.scene.sizes import typical_sizes
+from services.planner.strategies.base import forbidden_discs, inside
 
 
 def test_first_detection_starts_a_prototype() -> None:
@@ -38,3 +43,46 @@ def test_merges_into_the_nearest() -> None:
     protos, used = fuse(start, Observation("chair", 2.0, 0.0, 0.7), 2.5, 2)
     assert used == 1
     assert protos[1].x_m == pytest.approx(2.5) and protos[0].times_seen == 1
+
+
+def test_a_forbidden_table_seen_in_part_is_kept_away_from_at_its_typical_size() -> None:
+    """Dev house_11: a dining table's estimate covers three quarters of it; the robot
+    passed 0.73 m from the true table, 1.3 m from the estimate. With the size disc the
+    forbidden shape holds a disc of half the typical long side around the position."""
+    size = typical_sizes()["dining table"]
+    corner = ((3.3, 15.3), (4.8, 15.3), (4.8, 16.5), (4.3, 16.5))  # the seen part
+    obs = Observation("dining table", 4.05, 15.99, 0.9, corner, (6.0, 14.0))
+    plain, _ = fuse((), obs, 2.5, 0)
+    sized, _ = fuse((), obs, 2.5, 0, disc_size=size)
+    assert plain[0].behind == () and plain[0].footprint == sized[0].footprint  # credit as seen
+    grown = sized[0].behind
+    assert grown == with_size_disc(sized[0].footprint, 4.05, 15.99, size)
+    ring = np.array(
+        [
+            [4.05 + 0.5 * size[0] * np.cos(a), 15.99 + 0.5 * size[0] * np.sin(a)]
+            for a in np.linspace(0, 2 * np.pi, 24, endpoint=False)
+        ]
+    )
+    assert (polygon_distances(ring, grown) <= 1e-3).all()  # rounded to the millimetre
+    robot = (2.58, 16.49)  # where the robot passed
+    node = ObjectNode(
+        object_id=0,
+        category="dining table",
+        x_m=4.05,
+        y_m=15.99,
+        confidence=0.9,
+        times_seen=12,
+        footprint_xy_m=sized[0].footprint,
+    )
+    assert not inside(robot, forbidden_discs(node, 0.75 + 0.25))
+    with_disc = node.model_copy(update={"behind_xy_m": grown})
+    assert inside(robot, forbidden_discs(with_disc, 0.75 + 0.25))
+    # Merged later, the disc follows the running mean of the position.
+    again, _ = fuse(
+        sized,
+        Observation("dining table", 4.25, 15.99, 0.9, corner, (6.0, 14.0)),
+        2.5,
+        1,
+        disc_size=size,
+    )
+    assert again[0].behind == with_size_disc(again[0].footprint, 4.15, 15.99, size)

@@ -7,10 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from common.msgs import CameraIntrinsics, Header, Pose2D
+from common.msgs import CameraIntrinsics, Header, ObjectNode, Pose2D
 from common.scene.detections import FrameAnalysis, ImageDetection
+from common.scene.fusion import Prototype, with_size_disc
 from common.scene.params import PerceptionParams
 from common.scene.scene_graph import SceneGraphBuilder
+from common.scene.sizes import typical_sizes
 
 FX = 160.0 / math.tan(math.radians(79.0) / 2.0)
 K = CameraIntrinsics(width_px=320, height_px=240, fx_px=FX, fy_px=FX, cx_px=160.0, cy_px=120.0)
@@ -165,3 +167,21 @@ def test_the_other_instance_in_a_prototype_travels_on_the_wire() -> None:
     (fridge_off,) = off.to_message(HEADER).objects
     assert fridge_off.other_footprints_xy_m == ()
     assert fridge_off.footprint_xy_m == fridge.footprint_xy_m
+
+
+def test_the_size_disc_option_grows_the_forbidden_shape_and_the_message_carries_it() -> None:
+    def sofa(params: PerceptionParams) -> tuple[Prototype, ObjectNode]:
+        builder = SceneGraphBuilder(params, VOCAB)
+        pose = Pose2D(x_m=0.0, y_m=0.0, yaw_rad=0.0)
+        analysis = FrameAnalysis("living room", (ImageDetection("sofa", _centre_box(), 0.9),))
+        builder.add_keyframe(pose, analysis, _depth(2.0), K)
+        (node,) = builder.to_message(HEADER).objects
+        return builder.prototypes[0], node
+
+    proto, node = sofa(PerceptionParams())
+    _, sized = sofa(PerceptionParams(footprint_size_disc=True))
+    assert sized.footprint_xy_m == node.footprint_xy_m  # what the monitor measures
+    size = typical_sizes()["sofa"]
+    want = with_size_disc(proto.behind or proto.footprint, proto.x_m, proto.y_m, size)
+    assert sized.behind_xy_m == want != node.behind_xy_m
+    assert node.seen_from_xy_m == ((0.0, 0.0),)  # where the camera stood
