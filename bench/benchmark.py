@@ -354,15 +354,12 @@ def start_poses(
     # Nor behind a wall within that range: the monitor, measuring by distance alone, would
     # credit (or find violated) at the start what the judge does not. Skipped in the
     # shuffled order rather than left out of it, so that every other draw stays as it was.
-    behind_wall = true_map.near_mask(avoid, R_VISIT_M + 0.3, through_walls=True)
-    res = true_map.house.resolution_m
-    origin = (true_map.house.origin_x_m, true_map.house.origin_y_m)
+    skip = ok & true_map.near_mask(avoid, R_VISIT_M + 0.3, through_walls=True)
     chosen: list[tuple[float, float]] = []
     for sep in (separation_m, separation_m / 2, 0.0):
         for i in order:
             xy = (float(candidates[i, 0]), float(candidates[i, 1]))
-            cell = (int((xy[1] - origin[1]) // res), int((xy[0] - origin[0]) // res))
-            if behind_wall[cell] and ok[cell]:
+            if skip[true_map.house.cell_of(*xy)]:
                 continue
             if all(math.dist(xy, c) >= sep for c in chosen):
                 chosen.append(xy)

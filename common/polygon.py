@@ -41,6 +41,25 @@ def polygon_distances(points_xy_m: Points, polygon: Sequence[tuple[float, float]
     return dist
 
 
+def nearest_outline_points(points_xy_m: Points, polygon: Sequence[tuple[float, float]]) -> Points:
+    """The point [m] of the polygon's outline (with one vertex a point, with two a segment)
+    nearest to each point (N, 2): the feet of :func:`polygon_distances`'s projections.
+    Returns (N, 2); a point inside gets its nearest outline point too."""
+    pts = np.asarray(points_xy_m, dtype=np.float64).reshape(-1, 2)
+    a = np.asarray(polygon, dtype=np.float64).reshape(-1, 2)
+    b = np.roll(a, -1, axis=0) if a.shape[0] > 1 else a
+    d = b - a  # (K, 2)
+    seg2 = (d * d).sum(axis=1)  # (K,)
+    rel = pts[:, None, :] - a[None, :, :]  # (N, K, 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(seg2 > 1e-18, (rel * d[None]).sum(axis=2) / seg2, 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    foot = a[None] + t[..., None] * d[None]  # (N, K, 2)
+    gap = np.hypot(foot[..., 0] - pts[:, None, 0], foot[..., 1] - pts[:, None, 1])
+    nearest: Points = foot[np.arange(pts.shape[0]), np.argmin(gap, axis=1)]
+    return nearest
+
+
 def _inside(pts: Points, poly: Points) -> npt.NDArray[np.bool_]:
     """Even-odd rule, vectorised over points."""
     x, y = pts[:, 0:1], pts[:, 1:2]

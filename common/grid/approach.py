@@ -32,9 +32,9 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from common.grid.occupancy import OCCUPIED
+from common.grid.occupancy import OCCUPIED, cell_of
 from common.msgs import GridInfo
-from common.polygon import polygon_distances
+from common.polygon import nearest_outline_points, polygon_distances
 
 #: Open cells this close [m] (centre within NEAR_M + half a cell) to the estimated
 #: footprint are where a walk up to it ends: not the far side of a 0.1 m wall the object
@@ -70,8 +70,7 @@ def walks_up(
     res = info.resolution_m
     d_fp = float(polygon_distances(np.array([xy_m]), fp)[0])
     budget = DETOUR_FACTOR * d_fp + DETOUR_M
-    row = math.floor((xy_m[1] - info.origin_y_m) / res)
-    col = math.floor((xy_m[0] - info.origin_x_m) / res)
+    row, col = cell_of(info, *xy_m)
     reach = math.ceil(budget / res) + 1
     r0, r1 = max(0, row - reach), min(info.rows, row + reach + 1)
     c0, c1 = max(0, col - reach), min(info.cols, col + reach + 1)
@@ -145,7 +144,7 @@ def _on_seen_side(
     """For each point (N, 2): whether its direction from the nearest point of the
     footprint's outline is within SIDE_MAX_DEG of the direction from there to a camera
     (a point on the outline: yes)."""
-    nearest = _nearest_points(points, np.asarray(footprint, dtype=np.float64).reshape(-1, 2))
+    nearest = nearest_outline_points(points, footprint)
     out = points - nearest  # (N, 2)
     length = np.hypot(out[:, 0], out[:, 1])
     ok: npt.NDArray[np.bool_] = length < 1e-9
@@ -157,24 +156,3 @@ def _on_seen_side(
             cos = np.where(norm > 1e-12, (out * to_cam).sum(axis=1) / norm, 1.0)
         ok |= cos >= cos_max
     return ok
-
-
-def _nearest_points(
-    points: npt.NDArray[np.float64], polygon: npt.NDArray[np.float64]
-) -> npt.NDArray[np.float64]:
-    """The point of the polygon's outline (a point or a segment with one or two vertices)
-    nearest to each point (N, 2); inside points are not special-cased (the caller's
-    distances are 0 there)."""
-    a = polygon
-    b = np.roll(polygon, -1, axis=0) if polygon.shape[0] > 1 else polygon
-    d = b - a  # (K, 2)
-    seg2 = (d * d).sum(axis=1)  # (K,)
-    rel = points[:, None, :] - a[None, :, :]  # (N, K, 2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.where(seg2 > 1e-18, (rel * d[None]).sum(axis=2) / seg2, 0.0)
-    t = np.clip(t, 0.0, 1.0)
-    foot = a[None] + t[..., None] * d[None]  # (N, K, 2)
-    gap = np.hypot(foot[..., 0] - points[:, None, 0], foot[..., 1] - points[:, None, 1])
-    best = np.argmin(gap, axis=1)
-    nearest: npt.NDArray[np.float64] = foot[np.arange(points.shape[0]), best]
-    return nearest

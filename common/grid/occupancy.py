@@ -19,6 +19,7 @@ receiver can follow growth. On the wire a grid is a :class:`GridSnapshot` or a
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -433,6 +434,15 @@ class GridAssembler:
             cells[t.row0 : t.row0 + block.shape[0], t.col0 : t.col0 + block.shape[1]] = block
         self.last_seq = update.header.seq
         return True
+
+    def absorb(self, messages: Iterable[object]) -> int:
+        """Apply every snapshot and delta among ``messages`` in order (anything else is
+        skipped); returns how many were rejected (:meth:`apply`)."""
+        rejected = 0
+        for msg in messages:
+            if isinstance(msg, GridSnapshot | GridDelta) and not self.apply(msg):
+                rejected += 1
+        return rejected
 
     def _regrid(self, info: GridInfo) -> None:
         """Re-embed the held cells in a grown grid."""

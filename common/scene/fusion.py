@@ -376,31 +376,33 @@ def fuse(
     )
     behind = behind_footprint(footprint, groups[0], behind_size) if behind_size else ()
     cameras = seen_from(groups[0])
+    if proto is None:
+        x_m, y_m = obs.x_m, obs.y_m
+    else:  # eq. 4: the running mean of the detections
+        n = proto.times_seen
+        x_m, y_m = (proto.x_m * n + obs.x_m) / (n + 1), (proto.y_m * n + obs.y_m) / (n + 1)
+    if disc_size is not None:
+        behind = with_size_disc(behind or footprint, x_m, y_m, disc_size)
     if index is None or proto is None:
         new = Prototype(
             next_id,
             obs.category,
-            obs.x_m,
-            obs.y_m,
+            x_m,
+            y_m,
             obs.confidence,
             footprint=footprint,
-            behind=(
-                with_size_disc(behind or footprint, obs.x_m, obs.y_m, disc_size)
-                if disc_size is not None
-                else behind
-            ),
+            behind=behind,
             log_odds=initial_log_odds,
             seen_from=cameras,
             views=views,
         )
         return (*prototypes, new), next_id
-    n = proto.times_seen
     merged = replace(
         proto,
-        x_m=(proto.x_m * n + obs.x_m) / (n + 1),
-        y_m=(proto.y_m * n + obs.y_m) / (n + 1),
+        x_m=x_m,
+        y_m=y_m,
         confidence=max(proto.confidence, obs.confidence),
-        times_seen=n + 1,
+        times_seen=proto.times_seen + 1,
         footprint=footprint,
         behind=behind,
         other_footprints=other_footprints(
@@ -411,9 +413,6 @@ def fuse(
         seen_from=cameras,
         views=views,
     )
-    if disc_size is not None:
-        grown = with_size_disc(behind or footprint, merged.x_m, merged.y_m, disc_size)
-        merged = replace(merged, behind=grown)
     out = list(prototypes)
     out[index] = merged
     return tuple(out), proto.object_id

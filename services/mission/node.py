@@ -247,10 +247,10 @@ class MissionService:
             idle = plan.exploration_done and not plan.waypoints
             self.idle_plans = self.idle_plans + 1 if idle else 0
             self.plan_note = plan.note
-        if self.grid is not None:
-            for msg in ctx.inbox.get(keys.grid(self.robot), []):
-                if isinstance(msg, GridSnapshot | GridDelta) and not self.grid.apply(msg):
-                    ctx.counters["grid_deltas_rejected"] += 1
+        if self.grid is not None and (
+            rejected := self.grid.absorb(ctx.inbox.get(keys.grid(self.robot), []))
+        ):
+            ctx.counters["grid_deltas_rejected"] += rejected
         if self.pose is not None:
             self.monitor.step(
                 self.pose.x_m, self.pose.y_m, self.objects, ctx.dt_s, ctx.stamp_s, self._walk_up()

@@ -108,7 +108,6 @@ class PlanningGeometry:
         #: one the robot could walk up to it from (``common/grid/approach.py``) when
         #: there is such a spot.
         self.walk_up = walk_up and walls is None
-        self.cells = cells
         tight = settings.grid.model_copy(
             update={"robot_radius_m": radius + settings.planner.min_clearance_margin_m}
         )
@@ -281,7 +280,7 @@ class PlanningGeometry:
             spot = (float(xy[best, 0]), float(xy[best, 1]))
             if any(math.dist(spot, f) < _WALK_UP_APART_M for f in failed):
                 continue
-            if walks_up(self.cells, info, spot, footprint, seen_from):
+            if walks_up(self.gmap.cells, info, spot, footprint, seen_from):
                 return spot
             failed.append(spot)
             if len(failed) >= _WALK_UP_TRIES:

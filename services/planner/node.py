@@ -191,9 +191,8 @@ class PlannerService:
 
     def _absorb(self, ctx: TickContext) -> None:
         r = self.robot
-        for msg in ctx.inbox.get(keys.grid(r), []):
-            if isinstance(msg, GridSnapshot | GridDelta) and not self.grid.apply(msg):
-                ctx.counters["grid_deltas_rejected"] += 1
+        if rejected := self.grid.absorb(ctx.inbox.get(keys.grid(r), [])):
+            ctx.counters["grid_deltas_rejected"] += rejected
         for pose in ctx.inbox.get(keys.pose(r), []):
             if isinstance(pose, PoseStamped):
                 self.pose = pose.pose

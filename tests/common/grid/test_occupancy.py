@@ -196,6 +196,20 @@ def test_assembler_rejects_a_delta_on_the_wrong_base_until_a_snapshot() -> None:
     assert assembler.rejected == 3
 
 
+def test_assembler_absorbs_an_inbox_and_counts_what_it_rejected() -> None:
+    grid = OccupancyGrid(P)
+    grid.integrate_ranges(0.025, 0.025, 0.0, 0.0, 0.0, 4.0, [1.0])
+    assembler = GridAssembler()
+    inbox = [
+        grid.delta_since(0, header(1), 0),  # before any snapshot: rejected
+        "not a grid",  # skipped, not counted
+        grid.to_snapshot(header(2)),
+        grid.delta_since(grid.version, header(3), base_seq=2),
+    ]
+    assert assembler.absorb(inbox) == 1
+    assert assembler.last_seq == 3 and assembler.cells is not None
+
+
 def test_from_cells_and_load_log_odds_restore_the_classes() -> None:
     house = room()
     grid = OccupancyGrid(P)

@@ -7,7 +7,7 @@ import pytest
 
 from common.msgs import ObjectNode
 from common.polygon import polygon_distances
-from common.scene.fusion import Observation, Prototype, fuse, with_size_disc
+from common.scene.fusion import MAX_SEEN_FROM, Observation, Prototype, fuse, with_size_disc
 from common.scene.sizes import typical_sizes
 from services.planner.strategies.base import forbidden_discs, inside
 
@@ -86,3 +86,21 @@ def test_a_forbidden_table_seen_in_part_is_kept_away_from_at_its_typical_size() 
         disc_size=size,
     )
     assert again[0].behind == with_size_disc(again[0].footprint, 4.15, 15.99, size)
+
+
+def test_a_prototype_keeps_the_places_it_was_seen_from() -> None:
+    protos: tuple[Prototype, ...] = ()
+    next_id = 0
+    for k in range(10):
+        camera = (0.2 * k, 4.0)  # 0.2 m apart: every third kept
+        obs = Observation("fridge", 1.0, 1.0, 0.9, ((0.8, 1.2), (1.2, 1.2)), camera)
+        protos, _ = fuse(protos, obs, 2.5, next_id)
+        next_id = 1
+    (fridge,) = protos
+    assert fridge.seen_from[0] == (1.8, 4.0)  # the newest first
+    assert 1 < len(fridge.seen_from) <= MAX_SEEN_FROM
+    assert all(
+        abs(a[0] - b[0]) >= 0.5
+        for i, a in enumerate(fridge.seen_from)
+        for b in fridge.seen_from[:i]
+    )

@@ -218,23 +218,3 @@ def test_a_thin_wall_is_told_by_the_side_the_object_was_seen_from() -> None:
     bed = ((1.0, 1.0), (1.9, 1.0), (1.9, 2.6), (1.0, 2.6))
     open_room = np.full((rows, cols), FREE, dtype=np.int8)
     assert walk_up_on(open_room, info, (2.3, 1.8), bed, ((1.45, 0.2),))
-
-
-def test_a_prototype_keeps_the_places_it_was_seen_from() -> None:
-    from common.scene.fusion import MAX_SEEN_FROM, Observation, Prototype, fuse
-
-    protos: tuple[Prototype, ...] = ()
-    next_id = 0
-    for k in range(10):
-        camera = (0.2 * k, 4.0)  # 0.2 m apart: every third kept
-        obs = Observation("fridge", 1.0, 1.0, 0.9, ((0.8, 1.2), (1.2, 1.2)), camera)
-        protos, _ = fuse(protos, obs, 2.5, next_id)
-        next_id = 1
-    (fridge,) = protos
-    assert fridge.seen_from[0] == (1.8, 4.0)  # the newest first
-    assert 1 < len(fridge.seen_from) <= MAX_SEEN_FROM
-    assert all(
-        abs(a[0] - b[0]) >= 0.5
-        for i, a in enumerate(fridge.seen_from)
-        for b in fridge.seen_from[:i]
-    )
